@@ -1,0 +1,103 @@
+cmake_minimum_required(VERSION 3.20)
+project(atdrive VERSION 0.1.0 LANGUAGES C
+        DESCRIPTION "Physical automatic-transmission driveline simulation")
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+set(CMAKE_C_VISIBILITY_PRESET hidden)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(ATD_WERROR "Treat warnings as errors" OFF)
+option(ATD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(ATD_BUILD_TESTS "Build the test suite" ON)
+
+include(GNUInstallDirs)
+include(CTest)
+
+set(ATD_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wstrict-prototypes -Wmissing-prototypes
+    -Wformat=2 -Wcast-qual -Wundef -Wvla -Wpointer-arith -Wwrite-strings -Wold-style-definition)
+if(ATD_WERROR)
+  list(APPEND ATD_WARNINGS -Werror)
+endif()
+if(ATD_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# Dependencies: Debian's SUNDIALS (CVODE), libconfig, PLplot, libmatio.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBCONFIG REQUIRED IMPORTED_TARGET libconfig)
+find_path(SUNDIALS_INCLUDE_DIR cvode/cvode.h REQUIRED)
+foreach(lib cvode nvecserial sunmatrixdense sunlinsoldense)
+  find_library(SUNDIALS_${lib}_LIBRARY NAMES sundials_${lib} REQUIRED)
+  list(APPEND SUNDIALS_LIBRARIES ${SUNDIALS_${lib}_LIBRARY})
+endforeach()
+find_library(MATH_LIBRARY m)
+
+file(GLOB ATD_LIB_SOURCES CONFIGURE_DEPENDS
+     src/core/*.c src/components/*.c src/model/*.c src/solver/*.c src/io/*.c)
+
+# One object library compiled once, linked into the static and the shared library.
+add_library(atdrive_obj OBJECT ${ATD_LIB_SOURCES})
+target_compile_options(atdrive_obj PRIVATE ${ATD_WARNINGS})
+target_compile_definitions(atdrive_obj PRIVATE ATD_BUILDING_LIBRARY)
+target_include_directories(atdrive_obj
+  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+         $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${SUNDIALS_INCLUDE_DIR})
+target_link_libraries(atdrive_obj PRIVATE PkgConfig::LIBCONFIG)
+
+set(ATD_PRIVATE_LIBS PkgConfig::LIBCONFIG ${SUNDIALS_LIBRARIES} ${MATH_LIBRARY})
+
+add_library(atdrive_static STATIC $<TARGET_OBJECTS:atdrive_obj>)
+set_target_properties(atdrive_static PROPERTIES OUTPUT_NAME atdrive EXPORT_NAME atdrive_static)
+add_library(atdrive_shared SHARED $<TARGET_OBJECTS:atdrive_obj>)
+set_target_properties(atdrive_shared PROPERTIES OUTPUT_NAME atdrive EXPORT_NAME atdrive
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+foreach(t atdrive_static atdrive_shared)
+  target_include_directories(${t} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+endforeach()
+target_link_libraries(atdrive_static PUBLIC $<BUILD_INTERFACE:${ATD_PRIVATE_LIBS}>
+  $<INSTALL_INTERFACE:${SUNDIALS_LIBRARIES};${MATH_LIBRARY};config>)
+target_link_libraries(atdrive_shared PRIVATE ${ATD_PRIVATE_LIBS})
+add_library(atdrive::atdrive ALIAS atdrive_shared)
+add_library(atdrive::atdrive_static ALIAS atdrive_static)
+
+# The command-line tool links the static library: one self-contained binary.
+file(GLOB ATD_CLI_SOURCES CONFIGURE_DEPENDS tools/*.c)
+add_executable(atdrive_cli ${ATD_CLI_SOURCES})
+set_target_properties(atdrive_cli PROPERTIES OUTPUT_NAME atdrive)
+target_compile_options(atdrive_cli PRIVATE ${ATD_WARNINGS})
+target_include_directories(atdrive_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(atdrive_cli PRIVATE atdrive_static)
+
+if(ATD_BUILD_TESTS AND BUILD_TESTING)
+  add_subdirectory(tests)
+  add_subdirectory(bench)
+endif()
+
+# Installation: library, headers, CMake package, pkg-config file.
+install(TARGETS atdrive_static atdrive_shared EXPORT atdriveTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS atdrive_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/atdrive DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY params scenarios DESTINATION ${CMAKE_INSTALL_DATADIR}/atdrive)
+include(CMakePackageConfigHelpers)
+install(EXPORT atdriveTargets NAMESPACE atdrive:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/atdrive)
+configure_package_config_file(cmake/atdriveConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/atdriveConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/atdrive)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/atdriveConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/atdriveConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/atdriveConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/atdrive)
+configure_file(cmake/atdrive.pc.in ${CMAKE_CURRENT_BINARY_DIR}/atdrive.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/atdrive.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

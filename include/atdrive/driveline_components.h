@@ -1,0 +1,82 @@
+/* Lock-up clutch, stepped gearbox with final drive and shift schedule, and vehicle
+ * longitudinal dynamics: parameters and their pure functions. Physics: docs/model.md
+ * sections 2 and 4. */
+#ifndef ATDRIVE_DRIVELINE_COMPONENTS_H
+#define ATDRIVE_DRIVELINE_COMPONENTS_H
+
+#include "atdrive/context.h"
+#include "atdrive/params.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define ATD_MAX_GEARS 10
+
+/** Lock-up clutch (wet friction clutch between pump and turbine). Full capacity
+ *  mu*N*r_m*A_piston*dp = 328 N m with the defaults (our choice, notes/engine.md section 5). */
+typedef struct atd_lockup_params {
+    double friction_coeff;      /**< kinetic friction coefficient mu [-]; default 0.12 */
+    int faces;                  /**< friction faces N [-]; default 2 */
+    double mean_radius_m;       /**< mean friction radius r_m [m]; default 0.110 */
+    double piston_area_m2;      /**< apply piston area [m^2]; default 0.0207 */
+    double apply_pressure_Pa;   /**< full apply pressure [Pa]; default 6 bar */
+    double ramp_time_s;         /**< capacity ramp 0 -> full after the command [s]; 0.5 */
+    double static_factor;       /**< static / kinetic capacity [-], >= 1; default 1 */
+    double engage_delay_s;      /**< driveline: command delay after entering a lock-up
+                                     gear [s]; default 0.5 */
+} atd_lockup_params;
+
+/** Stepped automatic gearbox, final drive and shift schedule (paper Table 2). */
+typedef struct atd_gearbox_params {
+    int n_gears;                                /**< forward gears [-]; default 4 */
+    double ratio[ATD_MAX_GEARS];                /**< GR_i [-], > 0, descending; 2.8/1.6/1.1/0.8 */
+    int n_efficiency;                           /**< = n_gears */
+    double efficiency[ATD_MAX_GEARS];           /**< Eff_i [-] in (0, 1]; .94/.94/1/.98 */
+    int n_upshift;                              /**< = n_gears - 1 */
+    double upshift_speed_m_s[ATD_MAX_GEARS];    /**< i -> i+1 at v >= [m/s]; 15/30/50 km/h */
+    int n_downshift;                            /**< = n_gears - 1 */
+    double downshift_speed_m_s[ATD_MAX_GEARS];  /**< i+1 -> i at v <= [m/s]; 10/22/40 km/h */
+    double upshift_min_engine_speed_rad_s;      /**< upshift only above [rad/s]; 1000 rpm */
+    double min_time_in_gear_s;                  /**< [s]; default 0 */
+    double final_drive_ratio;                   /**< [-]; default 3.64 */
+    int lockup_min_gear;                        /**< lock-up allowed from this gear on; 3 */
+} atd_gearbox_params;
+
+/** Vehicle longitudinal dynamics (paper Table 3). */
+typedef struct atd_vehicle_params {
+    double mass_kg;                 /**< [kg]; default 1417 */
+    double rolling_resistance_coeff;/**< C_rr [-]; default 0.012 */
+    double drag_coeff;              /**< C_d [-]; default 0.35 */
+    double frontal_area_m2;         /**< [m^2]; default 2.58 */
+    double tyre_radius_m;           /**< rolling radius [m]; default 0.3 */
+    double wheel_inertia_kg_m2;     /**< wheels and axles [kg m^2]; default 1.5 */
+    double air_density_kg_m3;       /**< [kg/m^3]; default 1.2 (ours) */
+    double gravity_m_s2;            /**< [m/s^2]; default 9.81 (ours) */
+} atd_vehicle_params;
+
+void atd_lockup_params_default(atd_lockup_params *p);
+void atd_gearbox_params_default(atd_gearbox_params *p);
+void atd_vehicle_params_default(atd_vehicle_params *p);
+const atd_param_table *atd_lockup_param_table(void);
+const atd_param_table *atd_gearbox_param_table(void);
+const atd_param_table *atd_vehicle_param_table(void);
+/** Ranges from the tables plus cross-field rules (counts agree, ratios descending, shift
+ *  speeds ascending, each downshift speed below its upshift speed). */
+int atd_lockup_params_validate(atd_ctx *ctx, const atd_lockup_params *p);
+int atd_gearbox_params_validate(atd_ctx *ctx, const atd_gearbox_params *p);
+int atd_vehicle_params_validate(atd_ctx *ctx, const atd_vehicle_params *p);
+
+/** Full clutch capacity mu*N*r_m*A*dp [N m]. */
+double atd_lockup_full_capacity(const atd_lockup_params *p);
+/** Capacity at time since command t_s (linear ramp, 0 before the command) [N m]. */
+double atd_lockup_capacity(const atd_lockup_params *p, double t_since_command_s);
+
+/** Checks every entry of a table against its range and finiteness (file units). The message
+ *  names the group, key, value and allowed range. */
+int atd_params_check(atd_ctx *ctx, const atd_param_table *table, const void *params);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

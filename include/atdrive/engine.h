@@ -1,0 +1,155 @@
+/* Mean-value spark-ignition engine (Hendricks & Sorenson, SAE 900616), 2.0 L default set, with
+ * its ECU: film-compensating injection at lambda_ref, PI idle-speed control with
+ * back-calculation anti-windup, deceleration fuel cut-off. Physics: docs/model.md section 3.
+ *
+ * The crank speed w is not an engine state here: it belongs to the assembly (the crank and the
+ * converter pump are one shaft). The component is pure: no I/O, no allocation. Mode switches
+ * (throttle closed, fuel cut, idle-valve saturation, misfire limit) are discrete modes whose
+ * switching surfaces are returned as event indicators; the assembly locates their roots and
+ * calls atd_engine_update_modes at the event instant. */
+#ifndef ATDRIVE_ENGINE_H
+#define ATDRIVE_ENGINE_H
+
+#include "atdrive/context.h"
+#include "atdrive/params.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Engine continuous states, in this order inside the assembly's state vector. */
+enum {
+    ATD_ENG_X_MANIFOLD_PRESSURE = 0, /**< p_m [Pa] */
+    ATD_ENG_X_FILM_MASS = 1,         /**< fuel film mass m_ff [kg] */
+    ATD_ENG_X_FUEL_LAG = 2,          /**< fuel flow after the injection-to-torque lag [kg/s] */
+    ATD_ENG_X_ISC_INTEGRATOR = 3,    /**< idle-speed-control integrator u_i [-] */
+    ATD_ENG_X_FUEL_USED = 4,         /**< injected fuel mass since the start [kg] */
+    ATD_ENG_NX = 5
+};
+
+/** Engine event indicators (sign changes mark mode switches). */
+enum {
+    ATD_ENG_G_THROTTLE = 0,  /**< alpha - closed_throttle_deg */
+    ATD_ENG_G_CUT_ON = 1,    /**< n - fuel_cut_on_rpm */
+    ATD_ENG_G_CUT_OFF = 2,   /**< n - fuel_cut_off_rpm */
+    ATD_ENG_G_ISC_LOW = 3,   /**< u_unsat - 0 */
+    ATD_ENG_G_ISC_HIGH = 4,  /**< u_unsat - 1 */
+    ATD_ENG_G_MISFIRE = 5,   /**< lambda_misfire - lambda */
+    ATD_ENG_NG = 6
+};
+
+/** Idle-speed-control mode. */
+typedef enum atd_isc_mode {
+    ATD_ISC_FROZEN = 0,   /**< throttle open: valve = clamp(u_i), u_i held */
+    ATD_ISC_LINEAR = 1,   /**< PI active, valve = u_unsat in (0, 1) */
+    ATD_ISC_SAT_LOW = 2,  /**< PI active, valve = 0, back-calculation on */
+    ATD_ISC_SAT_HIGH = 3, /**< PI active, valve = 1, back-calculation on */
+    ATD_ISC_DASHPOT = 4   /**< fuel cut: valve and u_i held at dashpot_valve */
+} atd_isc_mode;
+
+/** Discrete state of engine and ECU. */
+typedef struct atd_engine_modes {
+    int throttle_closed; /**< 1 while alpha < closed_throttle_deg */
+    int fuel_cut;        /**< 1 while deceleration fuel cut-off is active */
+    atd_isc_mode isc;    /**< idle-speed-control mode */
+    int misfire;         /**< 1 while lambda > lambda_misfire (no indicated torque) */
+} atd_engine_modes;
+
+/** Engine and ECU parameters (SI inside; files use the units in the key names). Defaults are
+ *  the 2.0 L set of docs/model.md section 3 (built on Hendricks' dimensionless constants). */
+typedef struct atd_engine_params {
+    double ambient_pressure_Pa;        /**< p_a [Pa]; default 101325 */
+    double ambient_temperature_K;      /**< T_a [K]; default 298 */
+    double manifold_temperature_K;     /**< T_m [K] (isothermal manifold); default 300 */
+    double gas_constant_J_kgK;         /**< R [J/(kg K)]; default 287 */
+    double heat_capacity_ratio;        /**< k [-]; default 1.4 */
+    double displacement_m3;            /**< V_d [m^3]; default 2.0e-3 */
+    int cylinders;                     /**< n_cyl [-]; default 4 */
+    double compression_ratio;          /**< r_c [-]; default 10 */
+    double manifold_volume_m3;         /**< V_m [m^3]; default 3.0e-3 */
+    double throttle_diameter_m;        /**< D_th [m]; default 0.058 */
+    double throttle_discharge_coeff;   /**< C_d [-]; default 0.80 */
+    double beta1_a1, beta1_a2;         /**< Hendricks beta1 constants [-]; 1.4073, 0.4087 */
+    double beta2_p1, beta2_p2;         /**< Hendricks beta2 exponents [-]; 0.4404, 2.3143 */
+    double beta2_pn, beta2_pc;         /**< beta2 normaliser and choke ratio [-]; 0.7404, 0.4125 */
+    double leak_flow_kg_s;             /**< closed-plate leak mdot_at0 [kg/s]; default 1.0e-3 */
+    double isc_max_flow_kg_s;          /**< idle bypass valve capacity [kg/s]; default 5.0e-3 */
+    double vol_eff_e0, vol_eff_e1, vol_eff_e2; /**< eta_v speed polynomial, n in krpm;
+                                                    0.82, 0.075, -0.0094 */
+    double residual_exponent;          /**< k_r [-]; default 1.35 */
+    double exhaust_backpressure_coeff; /**< k_ex [Pa/(kg/s)^2]; default 2.0e6 */
+    double stoich_afr;                 /**< L_th [-]; default 14.7 */
+    double lambda_ref;                 /**< ECU target lambda [-]; default 1 */
+    double fuel_lhv_J_kg;              /**< H_u [J/kg]; default 43.0e6 */
+    double fuel_density_kg_L;          /**< [kg/L]; default 0.745 */
+    double efficiency_scale;           /**< k_eta [-]; default 1.04 */
+    double lambda_efficiency_cap;      /**< eta_lambda held above this lambda [-]; 1.35 */
+    double lambda_misfire;             /**< no indicated torque above [-]; 1.6 */
+    double fmep_f0_bar, fmep_f1_bar, fmep_f2_bar; /**< FMEP = f0 + f1 n + f2 n^2, n krpm;
+                                                       0.70, 0.10, 0.035 */
+    double film_tau_scale;             /**< factor on Hendricks' tau_f regression [-]; 1 */
+    double crank_inertia_kg_m2;        /**< J_e without the pump [kg m^2]; default 0.42 */
+    double idle_speed_rad_s;           /**< idle target [rad/s]; default 750 rpm */
+    double isc_kp_per_rad_s;           /**< PI gain [1/(rad/s)]; default 0.0020 /rpm */
+    double isc_ki_per_rad;             /**< PI gain [1/rad]; default 0.0040 /(rpm s) */
+    double isc_antiwindup_time_s;      /**< T_aw [s]; default 0.1 */
+    double dashpot_valve;              /**< valve during fuel cut [-]; default 0.40 */
+    double closed_throttle_deg;        /**< throttle counts as closed below [deg]; 1 */
+    double fuel_cut_on_rad_s;          /**< fuel cut starts above [rad/s]; 1500 rpm */
+    double fuel_cut_off_rad_s;         /**< fuel resumes below [rad/s]; 1200 rpm */
+    double min_speed_rad_s;            /**< guard in divisions by speed [rad/s]; 1 */
+} atd_engine_params;
+
+/** Parameters plus derived constants (throttle flow constant m_at1 ...). */
+typedef struct atd_engine {
+    atd_engine_params p;
+    double m_at1;      /**< throttle flow constant [kg K^0.5/(s Pa)] */
+} atd_engine;
+
+/** Everything the engine computes at one instant (outputs and audit). */
+typedef struct atd_engine_out {
+    double torque_Nm;             /**< brake torque at the crank [N m] */
+    double indicated_torque_Nm;   /**< indicated torque [N m] */
+    double loss_torque_Nm;        /**< (FMEP + PMEP) V_d/(4 pi) [N m] */
+    double throttle_flow_kg_s;    /**< through the plate incl. leak [kg/s] */
+    double isc_flow_kg_s;         /**< through the idle bypass valve [kg/s] */
+    double port_flow_kg_s;        /**< into the cylinders [kg/s] */
+    double injected_fuel_kg_s;    /**< injector command [kg/s] */
+    double cylinder_fuel_kg_s;    /**< fuel entering the cylinders (vapour + film) [kg/s] */
+    double lambda;                /**< air/fuel equivalence ratio [-] (INFINITY without fuel) */
+    double isc_valve;             /**< valve position [-] in [0, 1] */
+    double vol_efficiency;        /**< eta_v [-] */
+    double exhaust_pressure_Pa;   /**< p_ex [Pa] */
+} atd_engine_out;
+
+void atd_engine_params_default(atd_engine_params *p);
+const atd_param_table *atd_engine_param_table(void);
+int atd_engine_init(atd_ctx *ctx, atd_engine *eng, const atd_engine_params *p);
+
+/** Derivatives of the engine states x[ATD_ENG_NX] at throttle angle alpha_deg and crank
+ *  speed w_rad_s in the given modes; out (may be NULL) receives every output. */
+void atd_engine_derivatives(const atd_engine *eng, const atd_engine_modes *m, double alpha_deg,
+                            double w_rad_s, const double *x, double *dxdt, atd_engine_out *out);
+/** Event indicators g[ATD_ENG_NG]; those that do not apply in the current modes return a
+ *  constant of fixed sign so that they never trigger. */
+void atd_engine_indicators(const atd_engine *eng, const atd_engine_modes *m, double alpha_deg,
+                           double w_rad_s, const double *x, double *g);
+/** Sets the modes consistent with the state at an event instant (or at the start) and applies
+ *  the resets that go with them (u_i := dashpot at a fuel-cut start). Returns 1 when any mode
+ *  changed, 0 otherwise. */
+int atd_engine_update_modes(const atd_engine *eng, atd_engine_modes *m, double alpha_deg,
+                            double w_rad_s, double *x);
+/** Steady idle with the throttle closed: engine at idle_speed_rad_s delivering load_Nm to the
+ *  pump; solves the valve position, manifold pressure, film and lag states. */
+int atd_engine_idle_steady(atd_ctx *ctx, const atd_engine *eng, double load_Nm, double *x,
+                           atd_engine_modes *m);
+/** Steady state at a fixed crank speed (dynamometer) and throttle angle, with the given fuel
+ *  cut flag and the valve held at `valve`: fills x and out. */
+int atd_engine_steady_at_speed(atd_ctx *ctx, const atd_engine *eng, double alpha_deg,
+                               double w_rad_s, int fuel_cut, double valve, double *x,
+                               atd_engine_out *out);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

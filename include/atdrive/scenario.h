@@ -1,0 +1,124 @@
+/* Scenario files: what to simulate (rig or driveline), its inputs as time profiles, the
+ * parameter sets it uses (referenced files plus per-scenario overrides), solver settings and
+ * output interval. The format is documented in docs/file-formats.md. */
+#ifndef ATDRIVE_SCENARIO_H
+#define ATDRIVE_SCENARIO_H
+
+#include <stddef.h>
+
+#include "atdrive/context.h"
+#include "atdrive/converter.h"
+#include "atdrive/driveline_components.h"
+#include "atdrive/engine.h"
+#include "atdrive/solver.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Piecewise-linear time profile: n >= 1 points with non-decreasing times. The value is held
+ *  before the first and after the last point. Two points at the same time make a step: the
+ *  value is the later point's from that instant on (right-continuous). */
+typedef struct atd_profile {
+    size_t n;      /**< number of points */
+    double *t_s;   /**< times [s] */
+    double *value; /**< values, SI (converted from the file unit) */
+} atd_profile;
+
+/** Value at time t. */
+double atd_profile_eval(const atd_profile *p, double t);
+/** Time of the first breakpoint strictly after t, or INFINITY. */
+double atd_profile_next_break(const atd_profile *p, double t);
+/** Sets a profile to the constant v (allocates one point); returns ATD_OK or ATD_ERR_NOMEM. */
+int atd_profile_set_constant(atd_profile *p, double v);
+/** Copies src into dst (allocates); returns ATD_OK or ATD_ERR_NOMEM. */
+int atd_profile_copy(atd_profile *dst, const atd_profile *src);
+/** Frees the points; the profile becomes empty. */
+void atd_profile_free(atd_profile *p);
+
+typedef enum atd_scenario_kind {
+    ATD_SCENARIO_RIG = 0,       /**< converter on a dynamometer test rig (paper Fig. 3) */
+    ATD_SCENARIO_DRIVELINE = 1  /**< engine, converter, gearbox and vehicle (paper Fig. 6) */
+} atd_scenario_kind;
+
+typedef enum atd_rig_start {
+    ATD_RIG_START_STALL = 0, /**< steady stall at the initial pump torque: turbine and stator
+                                  held, speeds and flow from the steady equations */
+    ATD_RIG_START_STATE = 1  /**< the speeds and flow given in the file */
+} atd_rig_start;
+
+typedef enum atd_lockup_trigger {
+    ATD_LOCKUP_NEVER = 0,       /**< clutch never commanded */
+    ATD_LOCKUP_AT_SPEED_RATIO = 1, /**< commanded when SR first reaches speed_ratio */
+    ATD_LOCKUP_AT_TIME = 2      /**< commanded at time_s */
+} atd_lockup_trigger;
+
+/** Dynamometer rig: pump-side torque source, turbine-side absorbing dynamometer. */
+typedef struct atd_rig_def {
+    atd_profile pump_torque_Nm;    /**< torque on the pump shaft [N m] */
+    double turbine_load_Nm;        /**< dynamometer torque on the turbine while turning
+                                        [N m], <= 0 */
+    int turbine_brake;             /**< 1: the dynamometer holds the turbine at standstill
+                                        while the converter torque is below |load| */
+    atd_lockup_trigger lockup_trigger;
+    double lockup_speed_ratio;     /**< SR that commands the clutch [-] */
+    double lockup_time_s;          /**< time that commands the clutch [s] */
+    atd_rig_start start;
+    double initial_pump_speed_rad_s;    /**< START_STATE only */
+    double initial_turbine_speed_rad_s; /**< START_STATE only */
+    double initial_flow_m3_s;           /**< START_STATE only */
+} atd_rig_def;
+
+typedef enum atd_driveline_start {
+    ATD_DRIVELINE_START_IDLE_DRIVE = 0 /**< steady idle in Drive, gear 1, vehicle held until
+                                            t0, converter at stall */
+} atd_driveline_start;
+
+/** Selector positions (profile values). */
+#define ATD_SELECTOR_NEUTRAL 0.0
+#define ATD_SELECTOR_DRIVE 1.0
+
+/** Driveline inputs. */
+typedef struct atd_driveline_def {
+    atd_profile throttle_deg;   /**< throttle plate angle, stored in degrees [deg] 0..90 */
+    atd_profile brake_Nm;       /**< service brake torque at the wheels [N m], >= 0 */
+    atd_profile selector;       /**< ATD_SELECTOR_DRIVE / ATD_SELECTOR_NEUTRAL (steps) */
+    int lockup_enabled;         /**< 1: lock-up clutch used in its gears */
+    atd_driveline_start start;
+} atd_driveline_def;
+
+#define ATD_NAME_LEN 128
+#define ATD_PATH_LEN 1024
+
+typedef struct atd_scenario {
+    char name[ATD_NAME_LEN];       /**< scenario name: output file stem */
+    char path[ATD_PATH_LEN];       /**< file it was loaded from ("" when built in code) */
+    atd_scenario_kind kind;
+    double t_start_s;              /**< start time [s]; default 0 */
+    double duration_s;             /**< simulated time [s], > 0 */
+    double output_interval_s;      /**< output row interval [s], > 0 */
+    atd_solver_opts solver;
+    atd_tc_params converter;
+    atd_lockup_params lockup;
+    atd_engine_params engine;
+    atd_gearbox_params gearbox;
+    atd_vehicle_params vehicle;
+    atd_rig_def rig;
+    atd_driveline_def driveline;
+} atd_scenario;
+
+/** Loads and validates a scenario file. NULL on failure, with the message on ctx (file, line,
+ *  key, value, allowed range). */
+atd_scenario *atd_scenario_load(atd_ctx *ctx, const char *path);
+/** A scenario with every default and constant-zero profiles (for building in code). */
+atd_scenario *atd_scenario_create(atd_ctx *ctx, atd_scenario_kind kind);
+void atd_scenario_destroy(atd_scenario *s);
+
+/** Loads the group `table->group` of a parameter file into params (which must hold defaults
+ *  already: keys absent from the file keep them). */
+int atd_params_load(atd_ctx *ctx, const char *path, const atd_param_table *table, void *params);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
