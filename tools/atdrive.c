@@ -1,3 +1,52 @@
+/* atdrive: command-line front end of the library. */
 #include <stdio.h>
+#include <string.h>
+
 #include "atdrive/version.h"
-int main(void) { printf("atdrive %s\n", atd_version()); return 0; }
+#include "cli.h"
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "atdrive %s: physical automatic-transmission driveline simulation\n"
+            "\n"
+            "usage: atdrive COMMAND [OPTIONS]\n"
+            "\n"
+            "commands:\n"
+            "  run FILE [--out DIR]      run a scenario, write DIR/<scenario>.csv, print a summary\n"
+            "  map [OPTIONS]             steady-state converter characteristic table\n"
+            "  check FILE                validate a scenario or parameter file without running it\n"
+            "\n"
+            "  atdrive COMMAND --help    options of one command\n"
+            "  atdrive --version         version\n",
+            atd_version());
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        usage(stderr);
+        return ATD_EXIT_USAGE;
+    }
+    const char *cmd = argv[1];
+    if (strcmp(cmd, "--help") == 0 || strcmp(cmd, "-h") == 0 || strcmp(cmd, "help") == 0) {
+        usage(stdout);
+        return ATD_EXIT_OK;
+    }
+    if (strcmp(cmd, "--version") == 0) {
+        printf("atdrive %s\n", atd_version());
+        return ATD_EXIT_OK;
+    }
+    if (strcmp(cmd, "run") == 0) {
+        return atd_cmd_run(argc - 1, argv + 1);
+    }
+    if (strcmp(cmd, "map") == 0) {
+        return atd_cmd_map(argc - 1, argv + 1);
+    }
+    if (strcmp(cmd, "check") == 0) {
+        return atd_cmd_check(argc - 1, argv + 1);
+    }
+    fprintf(stderr, "atdrive: unknown command '%s' (commands: run, map, check; see atdrive --help)\n",
+            cmd);
+    return ATD_EXIT_USAGE;
+}

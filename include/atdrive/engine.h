@@ -29,12 +29,14 @@ enum {
 
 /** Engine event indicators (sign changes mark mode switches). */
 enum {
-    ATD_ENG_G_THROTTLE = 0,  /**< alpha - closed_throttle_deg */
-    ATD_ENG_G_CUT_ON = 1,    /**< n - fuel_cut_on_rpm */
-    ATD_ENG_G_CUT_OFF = 2,   /**< n - fuel_cut_off_rpm */
-    ATD_ENG_G_ISC_LOW = 3,   /**< u_unsat - 0 */
-    ATD_ENG_G_ISC_HIGH = 4,  /**< u_unsat - 1 */
-    ATD_ENG_G_MISFIRE = 5,   /**< lambda_misfire - lambda */
+    ATD_ENG_G_THROTTLE = 0,  /**< alpha - closed_throttle_deg [deg] */
+    ATD_ENG_G_CUT_ON = 1,    /**< w - fuel_cut_on_rad_s [rad/s]; throttle closed, no cut */
+    ATD_ENG_G_CUT_OFF = 2,   /**< w - fuel_cut_off_rad_s [rad/s]; during a cut */
+    ATD_ENG_G_ISC_LOW = 3,   /**< u_unsat - 0 [-]; idle PI active */
+    ATD_ENG_G_ISC_HIGH = 4,  /**< u_unsat - 1 [-]; idle PI active */
+    ATD_ENG_G_MISFIRE = 5,   /**< sign of lambda_misfire - lambda, computed as
+                                  (lambda_misfire L_th mdot_lag - mdot_ap) / isc_max_flow
+                                  [-] so that it is finite without fuel */
     ATD_ENG_NG = 6
 };
 
@@ -88,6 +90,9 @@ typedef struct atd_engine_params {
     double fmep_f0_bar, fmep_f1_bar, fmep_f2_bar; /**< FMEP = f0 + f1 n + f2 n^2, n krpm;
                                                        0.70, 0.10, 0.035 */
     double film_tau_scale;             /**< factor on Hendricks' tau_f regression [-]; 1 */
+    double film_fraction_max;          /**< upper clamp of the film fraction X [-]; 0.9 */
+    double film_tau_min_s;             /**< lower clamp of the tau_f regression [s]; 0.05 */
+    double film_tau_max_s;             /**< upper clamp of the tau_f regression [s]; 1.5 */
     double crank_inertia_kg_m2;        /**< J_e without the pump [kg m^2]; default 0.42 */
     double idle_speed_rad_s;           /**< idle target [rad/s]; default 750 rpm */
     double isc_kp_per_rad_s;           /**< PI gain [1/(rad/s)]; default 0.0020 /rpm */
@@ -117,7 +122,9 @@ typedef struct atd_engine_out {
     double injected_fuel_kg_s;    /**< injector command [kg/s] */
     double cylinder_fuel_kg_s;    /**< fuel entering the cylinders (vapour + film) [kg/s] */
     double lambda;                /**< air/fuel equivalence ratio [-] (INFINITY without fuel) */
-    double isc_valve;             /**< valve position [-] in [0, 1] */
+    double isc_valve;             /**< valve position [-] in [0, 1] (in the LINEAR mode it is
+                                       u_unsat, which can pass a bound by the event-location
+                                       tolerance before the switch is handled) */
     double vol_efficiency;        /**< eta_v [-] */
     double exhaust_pressure_Pa;   /**< p_ex [Pa] */
 } atd_engine_out;
@@ -126,8 +133,9 @@ void atd_engine_params_default(atd_engine_params *p);
 const atd_param_table *atd_engine_param_table(void);
 int atd_engine_init(atd_ctx *ctx, atd_engine *eng, const atd_engine_params *p);
 
-/** Derivatives of the engine states x[ATD_ENG_NX] at throttle angle alpha_deg and crank
- *  speed w_rad_s in the given modes; out (may be NULL) receives every output. */
+/** Derivatives of the engine states x[ATD_ENG_NX] at throttle angle alpha_deg (0..90 deg, the
+ *  range of Hendricks' beta1 fit) and crank speed w_rad_s in the given modes; dxdt and out
+ *  (either may be NULL) receive the derivatives and every output. */
 void atd_engine_derivatives(const atd_engine *eng, const atd_engine_modes *m, double alpha_deg,
                             double w_rad_s, const double *x, double *dxdt, atd_engine_out *out);
 /** Event indicators g[ATD_ENG_NG]; those that do not apply in the current modes return a
@@ -135,16 +143,19 @@ void atd_engine_derivatives(const atd_engine *eng, const atd_engine_modes *m, do
 void atd_engine_indicators(const atd_engine *eng, const atd_engine_modes *m, double alpha_deg,
                            double w_rad_s, const double *x, double *g);
 /** Sets the modes consistent with the state at an event instant (or at the start) and applies
- *  the resets that go with them (u_i := dashpot at a fuel-cut start). Returns 1 when any mode
- *  changed, 0 otherwise. */
+ *  the resets that go with them (u_i := dashpot at a fuel-cut start). Returns 1 when a mode
+ *  changed or x was reset, 0 otherwise; a second call with nothing changed returns 0. */
 int atd_engine_update_modes(const atd_engine *eng, atd_engine_modes *m, double alpha_deg,
                             double w_rad_s, double *x);
 /** Steady idle with the throttle closed: engine at idle_speed_rad_s delivering load_Nm to the
- *  pump; solves the valve position, manifold pressure, film and lag states. */
+ *  pump; solves the valve position, manifold pressure, film and lag states (u_i = valve, fuel
+ *  used 0) and returns the consistent modes (idle PI linear). ATD_ERR_NO_STEADY_STATE when
+ *  the valve range [0, 1] cannot hold load_Nm. */
 int atd_engine_idle_steady(atd_ctx *ctx, const atd_engine *eng, double load_Nm, double *x,
                            atd_engine_modes *m);
-/** Steady state at a fixed crank speed (dynamometer) and throttle angle, with the given fuel
- *  cut flag and the valve held at `valve`: fills x and out. */
+/** Steady state at a fixed crank speed (dynamometer, w_rad_s >= min_speed_rad_s) and throttle
+ *  angle, with the given fuel cut flag and the valve held at `valve` in [0, 1]: fills x
+ *  (u_i = valve, fuel used 0; the valve is held in the FROZEN mode) and out (may be NULL). */
 int atd_engine_steady_at_speed(atd_ctx *ctx, const atd_engine *eng, double alpha_deg,
                                double w_rad_s, int fuel_cut, double valve, double *x,
                                atd_engine_out *out);

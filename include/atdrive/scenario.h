@@ -70,8 +70,11 @@ typedef struct atd_rig_def {
 } atd_rig_def;
 
 typedef enum atd_driveline_start {
-    ATD_DRIVELINE_START_IDLE_DRIVE = 0 /**< steady idle in Drive, gear 1, vehicle held until
-                                            t0, converter at stall */
+    ATD_DRIVELINE_START_IDLE_DRIVE = 0,     /**< steady idle in Drive, gear 1, vehicle held
+                                                 until t0, converter at stall */
+    ATD_DRIVELINE_START_ROLLING_NEUTRAL = 1 /**< vehicle rolling at initial_speed_m_s in
+                                                 neutral, engine at steady idle, turbine at
+                                                 the engine speed (no circulation) */
 } atd_driveline_start;
 
 /** Selector positions (profile values). */
@@ -85,6 +88,7 @@ typedef struct atd_driveline_def {
     atd_profile selector;       /**< ATD_SELECTOR_DRIVE / ATD_SELECTOR_NEUTRAL (steps) */
     int lockup_enabled;         /**< 1: lock-up clutch used in its gears */
     atd_driveline_start start;
+    double initial_speed_m_s;   /**< ROLLING_NEUTRAL only: vehicle speed at t0 [m/s] */
 } atd_driveline_def;
 
 #define ATD_NAME_LEN 128

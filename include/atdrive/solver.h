@@ -4,6 +4,7 @@
 #ifndef ATDRIVE_SOLVER_H
 #define ATDRIVE_SOLVER_H
 
+#include <signal.h>
 #include <stddef.h>
 
 #include "atdrive/context.h"
@@ -24,7 +25,7 @@ typedef struct atd_solver_opts {
     int max_order;            /**< BDF order 1..5; default 5 */
     int max_events_per_instant; /**< event iterations allowed at one instant; default 50 */
     long max_events;          /**< events allowed in a run (0: no limit); default 1000000 */
-    const volatile int *cancel; /**< when non-NULL and *cancel != 0 the run stops with
+    const volatile sig_atomic_t *cancel; /**< when non-NULL and *cancel != 0 the run stops with
                                      ATD_ERR_INTERRUPTED; may be set from a signal handler */
 } atd_solver_opts;
 

@@ -1,0 +1,777 @@
+/* Mean-value spark-ignition engine with its ECU (docs/model.md section 3,
+ * docs/model-engine.md; derivations in design/notes/engine.md sections 2-4).
+ *
+ * Model: Hendricks & Sorenson, "Mean Value Modelling of Spark Ignition Engines", SAE 900616
+ * (1990), with the throttle constants of Hendricks et al., SAE 960037 (1996); volumetric and
+ * pumping terms in the form of MVEMLib (Eriksson/Oeberg, Linkoeping); deceleration fuel cut-off
+ * with rpm hysteresis as in rusefi dfco.cpp. The 2.0 L numbers are ours (notes table 3.3).
+ * Units: SI throughout; Hendricks' regressions take n in krpm and p in bar, converted here.
+ *
+ * States x: p_m, m_ff, mdot_lag, u_i, m_fuel. Inputs: throttle angle alpha [deg], crank speed w.
+ *
+ * Throttle and idle bypass (Hendricks):
+ *   p_r      = p_m / p_a
+ *   beta1    = 1 - a1 cos(alpha) + a2 cos^2(alpha)
+ *   beta2    = 1 for p_r < p_c;  sqrt(p_r^p1 - p_r^p2) / p_n for p_c <= p_r < 1;  0 for p_r >= 1
+ *   m_at1    = C_d (pi D_th^2 / 4) Psi_max / sqrt(R),  Psi_max = sqrt(k) (2/(k+1))^((k+1)/(2(k-1)))
+ *   mdot_at  = (m_at1 p_a / sqrt(T_a) beta1 + mdot_leak) beta2
+ *   mdot_isc = u mdot_isc_max beta2
+ * Isothermal manifold:
+ *   dp_m/dt  = R T_m / V_m (mdot_at + mdot_isc - mdot_ap)
+ * Speed-density port flow (n in krpm):
+ *   mdot_ideal = (e0 + e1 n + e2 n^2) p_m V_d w / (4 pi R T_m)
+ *   p_ex       = p_a + k_ex mdot_ideal^2
+ *   eta_v      = max(0, (e0 + e1 n + e2 n^2) (r_c - (p_ex/p_m)^(1/k_r)) / (r_c - 1))
+ *   mdot_ap    = eta_v p_m V_d w / (4 pi R T_m)
+ * Wall wetting (p in bar, n in krpm; clamped to the fitted range):
+ *   X        = clamp(-0.277 p - 0.055 n + 0.68, 0, X_max)
+ *   tau_f    = s_f clamp(1.35 (-0.672 n + 1.68)(p - 0.825)^2 + (-0.06 n + 0.15) + 0.56, tmin, tmax)
+ *   mdot_fi  = max(0, (mdot_ap / (lambda_ref L_th) - m_ff / tau_f) / (1 - X))   (0 in fuel cut)
+ *   dm_ff/dt = X mdot_fi - m_ff / tau_f
+ *   mdot_f   = (1 - X) mdot_fi + m_ff / tau_f
+ * Injection-to-torque delay as a first-order lag (model.md section 3):
+ *   tau_d    = (2 pi / w)(1 + 1/n_cyl)             (= (60/n_rpm)(1 + 1/n_cyl))
+ *   dmdot_lag/dt = (mdot_f - mdot_lag) / tau_d
+ * Torque:
+ *   lambda   = mdot_ap / (L_th mdot_lag)
+ *   eta_i    = k_eta eta_n(n) eta_p(p_m) eta_lambda(min(lambda, lambda_cap))    (eta_th = 1, MBT)
+ *   eta_n    = 0.558 (1 - 0.392 n^-0.36),  eta_p = 0.9301 + 0.2154 p - 0.1657 p^2,
+ *   eta_lambda = -1.299 + 3.599 lambda - 1.332 lambda^2
+ *   T_i      = H_u eta_i mdot_lag / w           (0 in the misfire mode, lambda > lambda_misfire)
+ *   T_loss   = (FMEP(n) + p_ex - p_m) V_d / (4 pi),   FMEP = f0 + f1 n + f2 n^2 [bar]
+ *   T_e      = T_i - T_loss
+ * ECU: idle-speed PI with back-calculation anti-windup (e = w_idle - w):
+ *   u_unsat  = u_i + k_p e,  u = clamp(u_unsat, 0, 1),  du_i/dt = k_i e + (u - u_unsat)/T_aw
+ *   throttle open: u = clamp(u_i), du_i/dt = 0;  fuel cut: u_i := u_dashpot at its start, held.
+ *   fuel cut on when the throttle is closed and w >= w_cut_on; off when w <= w_cut_off or the
+ *   throttle opens.
+ *   dm_fuel/dt = mdot_fi
+ */
+#include <math.h>
+#include <stddef.h>
+
+#include "atdrive/driveline_components.h"
+#include "atdrive/engine.h"
+#include "atdrive/status.h"
+#include "core/params_internal.h"
+
+/* Hendricks' regressions take speed in krpm and pressure in bar. */
+#define KRPM (1000.0 * ATD_RPM)
+
+void atd_engine_params_default(atd_engine_params *p)
+{
+    p->ambient_pressure_Pa = 101325.0;
+    p->ambient_temperature_K = 298.0;
+    p->manifold_temperature_K = 300.0;
+    p->gas_constant_J_kgK = 287.0;
+    p->heat_capacity_ratio = 1.4;
+    p->displacement_m3 = 2.0e-3;
+    p->cylinders = 4;
+    p->compression_ratio = 10.0;
+    p->manifold_volume_m3 = 3.0e-3;
+    p->throttle_diameter_m = 0.058;
+    p->throttle_discharge_coeff = 0.80;
+    p->beta1_a1 = 1.4073;
+    p->beta1_a2 = 0.4087;
+    p->beta2_p1 = 0.4404;
+    p->beta2_p2 = 2.3143;
+    p->beta2_pn = 0.7404;
+    p->beta2_pc = 0.4125;
+    p->leak_flow_kg_s = 1.0e-3;
+    p->isc_max_flow_kg_s = 5.0e-3;
+    p->vol_eff_e0 = 0.82;
+    p->vol_eff_e1 = 0.075;
+    p->vol_eff_e2 = -0.0094;
+    p->residual_exponent = 1.35;
+    p->exhaust_backpressure_coeff = 2.0e6;
+    p->stoich_afr = 14.7;
+    p->lambda_ref = 1.0;
+    p->fuel_lhv_J_kg = 43.0e6;
+    p->fuel_density_kg_L = 0.745;
+    p->efficiency_scale = 1.04;
+    p->lambda_efficiency_cap = 1.35;
+    p->lambda_misfire = 1.6;
+    p->fmep_f0_bar = 0.70;
+    p->fmep_f1_bar = 0.10;
+    p->fmep_f2_bar = 0.035;
+    p->film_tau_scale = 1.0;
+    p->film_fraction_max = 0.9;
+    p->film_tau_min_s = 0.05;
+    p->film_tau_max_s = 1.5;
+    p->crank_inertia_kg_m2 = 0.42;
+    p->idle_speed_rad_s = 750.0 * ATD_RPM;
+    p->isc_kp_per_rad_s = 0.0020 / ATD_RPM;
+    p->isc_ki_per_rad = 0.0040 / ATD_RPM;
+    p->isc_antiwindup_time_s = 0.1;
+    p->dashpot_valve = 0.40;
+    p->closed_throttle_deg = 1.0;
+    p->fuel_cut_on_rad_s = 1500.0 * ATD_RPM;
+    p->fuel_cut_off_rad_s = 1200.0 * ATD_RPM;
+    p->min_speed_rad_s = 1.0;
+}
+
+#define ENG_REAL(field, key, scale, lo, hi, lo_open, hi_open, unit, desc) \
+    ATD_REAL(atd_engine_params, field, key, scale, lo, hi, lo_open, hi_open, unit, desc)
+
+static const atd_param_desc engine_entries[] = {
+    ENG_REAL(ambient_pressure_Pa, "ambient_pressure_bar", ATD_BAR, 0.3, 1.2, 0, 0, "bar",
+             "ambient pressure p_a upstream of the throttle (standard atmosphere)"),
+    ENG_REAL(ambient_temperature_K, "ambient_temperature_K", 1.0, 200.0, 350.0, 0, 0, "K",
+             "ambient temperature T_a upstream of the throttle (standard ambient)"),
+    ENG_REAL(manifold_temperature_K, "manifold_temperature_K", 1.0, 200.0, 400.0, 0, 0, "K",
+             "intake manifold temperature T_m, constant (isothermal manifold, SAE 900616)"),
+    ENG_REAL(gas_constant_J_kgK, "gas_constant_J_kgK", 1.0, 200.0, 400.0, 0, 0, "J/(kg K)",
+             "specific gas constant R of the intake air"),
+    ENG_REAL(heat_capacity_ratio, "heat_capacity_ratio", 1.0, 1.0, 1.7, 1, 0, "-",
+             "ratio of specific heats k of air, sets the choked flow function Psi_max"),
+    ENG_REAL(displacement_m3, "displacement_L", 1.0e-3, 0.0, 20.0, 1, 0, "L",
+             "total swept volume V_d (2.0 L class engine, notes/engine.md table 3.3, ours)"),
+    ATD_INT(atd_engine_params, cylinders, "cylinders", 1, 16, "-",
+            "number of cylinders n_cyl, sets the injection-to-torque delay (table 3.3)"),
+    ENG_REAL(compression_ratio, "compression_ratio", 1.0, 1.0, 25.0, 1, 0, "-",
+             "compression ratio r_c in the residual-gas factor of eta_v (MVEMLib form)"),
+    ENG_REAL(manifold_volume_m3, "manifold_volume_L", 1.0e-3, 0.0, 50.0, 1, 0, "L",
+             "intake manifold volume V_m, plenum plus runners, 1.5 V_d (table 3.3, ours)"),
+    ENG_REAL(throttle_diameter_m, "throttle_diameter_mm", 1.0e-3, 0.0, 200.0, 1, 0, "mm",
+             "throttle bore D_th (typical 2 L throttle body, table 3.3, ours)"),
+    ENG_REAL(throttle_discharge_coeff, "throttle_discharge_coeff", 1.0, 0.0, 1.0, 1, 0, "-",
+             "throttle discharge coefficient C_d in m_at1 = C_d A_th Psi_max / sqrt(R)"),
+    ENG_REAL(beta1_a1, "beta1_a1", 1.0, 0.0, 3.0, 0, 0, "-",
+             "throttle angle function beta1 = 1 - a1 cos + a2 cos^2 (Hendricks, SAE 960037)"),
+    ENG_REAL(beta1_a2, "beta1_a2", 1.0, -1.0, 3.0, 0, 0, "-",
+             "throttle angle function beta1, quadratic coefficient (Hendricks, SAE 960037)"),
+    ENG_REAL(beta2_p1, "beta2_p1", 1.0, 0.0, 5.0, 1, 0, "-",
+             "pressure function beta2 = sqrt(p_r^p1 - p_r^p2)/p_n, first exponent "
+             "(Hendricks & Sorenson, SAE 900616)"),
+    ENG_REAL(beta2_p2, "beta2_p2", 1.0, 0.0, 5.0, 1, 0, "-",
+             "pressure function beta2, second exponent (Hendricks & Sorenson, SAE 900616)"),
+    ENG_REAL(beta2_pn, "beta2_pn", 1.0, 0.0, 2.0, 1, 0, "-",
+             "pressure function beta2 normaliser, beta2(p_c) = 1 (SAE 900616)"),
+    ENG_REAL(beta2_pc, "beta2_pc", 1.0, 0.0, 1.0, 1, 1, "-",
+             "pressure ratio below which the throttle flow is choked (fit of SAE 900616)"),
+    ENG_REAL(leak_flow_kg_s, "leak_flow_g_s", 1.0e-3, 0.0, 100.0, 0, 0, "g/s",
+             "closed-plate leak mdot_at0 added to the throttle flow (table 3.3, ours)"),
+    ENG_REAL(isc_max_flow_kg_s, "isc_max_flow_g_s", 1.0e-3, 0.0, 100.0, 1, 0, "g/s",
+             "idle bypass valve flow when fully open and choked (table 3.3, ours)"),
+    ENG_REAL(vol_eff_e0, "vol_eff_e0", 1.0, 0.0, 1.5, 1, 0, "-",
+             "volumetric efficiency speed polynomial, constant term (table 3.3, ours)"),
+    ENG_REAL(vol_eff_e1, "vol_eff_e1_per_krpm", 1.0, -1.0, 1.0, 0, 0, "1/krpm",
+             "volumetric efficiency speed polynomial, linear term (table 3.3, ours)"),
+    ENG_REAL(vol_eff_e2, "vol_eff_e2_per_krpm2", 1.0, -1.0, 1.0, 0, 0, "1/krpm^2",
+             "volumetric efficiency speed polynomial, quadratic term (table 3.3, ours)"),
+    ENG_REAL(residual_exponent, "residual_exponent", 1.0, 1.0, 2.0, 0, 0, "-",
+             "exponent k_r of the residual-gas factor of eta_v (MVEMLib form)"),
+    ENG_REAL(exhaust_backpressure_coeff, "exhaust_backpressure_coeff_Pa_s2_kg2", 1.0, 0.0,
+             1.0e9, 0, 0, "Pa/(kg/s)^2",
+             "exhaust back-pressure p_ex = p_a + k_ex mdot^2 (+0.23 bar at 106 g/s, ours)"),
+    ENG_REAL(stoich_afr, "stoich_afr", 1.0, 1.0, 30.0, 0, 0, "-",
+             "stoichiometric air/fuel mass ratio L_th (gasoline)"),
+    ENG_REAL(lambda_ref, "lambda_ref", 1.0, 0.5, 1.5, 0, 0, "-",
+             "air/fuel equivalence ratio the injection control aims at"),
+    ENG_REAL(fuel_lhv_J_kg, "fuel_lhv_MJ_kg", 1.0e6, 10.0, 150.0, 0, 0, "MJ/kg",
+             "lower heating value H_u of the fuel (gasoline, SAE 900616)"),
+    ENG_REAL(fuel_density_kg_L, "fuel_density_kg_L", 1.0, 0.3, 1.2, 0, 0, "kg/L",
+             "fuel density, converts fuel mass to litres (gasoline)"),
+    ENG_REAL(efficiency_scale, "efficiency_scale", 1.0, 0.0, 2.0, 1, 0, "-",
+             "factor k_eta on the indicated efficiency of SAE 900616 (1.04: modern 2 L, ours)"),
+    ENG_REAL(lambda_efficiency_cap, "lambda_efficiency_cap", 1.0, 0.8, 2.0, 0, 0, "-",
+             "eta_lambda is held at its value at this lambda for leaner mixtures (notes 2.6)"),
+    ENG_REAL(lambda_misfire, "lambda_misfire", 1.0, 1.0, 3.0, 0, 0, "-",
+             "lean misfire limit: no indicated torque above this lambda (notes 2.6)"),
+    ENG_REAL(fmep_f0_bar, "fmep_f0_bar", 1.0, 0.0, 5.0, 0, 0, "bar",
+             "friction mean effective pressure FMEP = f0 + f1 n + f2 n^2, constant (ours)"),
+    ENG_REAL(fmep_f1_bar, "fmep_f1_bar_per_krpm", 1.0, -1.0, 2.0, 0, 0, "bar/krpm",
+             "FMEP linear speed term, n in krpm (table 3.3, ours)"),
+    ENG_REAL(fmep_f2_bar, "fmep_f2_bar_per_krpm2", 1.0, -0.5, 0.5, 0, 0, "bar/krpm^2",
+             "FMEP quadratic speed term, n in krpm (table 3.3, ours)"),
+    ENG_REAL(film_tau_scale, "film_tau_scale", 1.0, 0.0, 10.0, 1, 0, "-",
+             "factor on the fuel film time constant of SAE 900616 (about 0.3 for modern PFI)"),
+    ENG_REAL(film_fraction_max, "film_fraction_max", 1.0, 0.0, 1.0, 0, 1, "-",
+             "upper clamp of the film fraction regression X of SAE 900616 (notes 2.5)"),
+    ENG_REAL(film_tau_min_s, "film_tau_min_s", 1.0, 0.0, 10.0, 1, 0, "s",
+             "lower clamp of the film time constant regression of SAE 900616 (notes 2.5)"),
+    ENG_REAL(film_tau_max_s, "film_tau_max_s", 1.0, 0.0, 10.0, 1, 0, "s",
+             "upper clamp of the film time constant regression of SAE 900616 (notes 2.5)"),
+    ENG_REAL(crank_inertia_kg_m2, "crank_inertia_kg_m2", 1.0, 0.0, 10.0, 1, 0, "kg m^2",
+             "crank, flywheel and flexplate inertia without the converter pump (model.md 3)"),
+    ENG_REAL(idle_speed_rad_s, "idle_speed_rpm", ATD_RPM, 0.0, 5000.0, 1, 0, "rpm",
+             "idle speed target of the idle-speed controller (model.md 3)"),
+    ENG_REAL(isc_kp_per_rad_s, "isc_kp_per_rpm", 1.0 / ATD_RPM, 0.0, 1.0, 0, 0, "1/rpm",
+             "idle-speed PI proportional gain, valve per rpm of error (model.md 3)"),
+    ENG_REAL(isc_ki_per_rad, "isc_ki_per_rpm_s", 1.0 / ATD_RPM, 0.0, 1.0, 0, 0, "1/(rpm s)",
+             "idle-speed PI integral gain, valve per rpm second of error (model.md 3)"),
+    ENG_REAL(isc_antiwindup_time_s, "isc_antiwindup_time_s", 1.0, 0.0, 100.0, 1, 0, "s",
+             "back-calculation anti-windup time constant T_aw of the idle PI (model.md 3)"),
+    ENG_REAL(dashpot_valve, "dashpot_valve", 1.0, 0.0, 1.0, 0, 0, "-",
+             "idle valve position held during the fuel cut (dash-pot, notes 4, ours)"),
+    ENG_REAL(closed_throttle_deg, "closed_throttle_deg", 1.0, 0.0, 90.0, 1, 1, "deg",
+             "the throttle counts as closed below this plate angle (model.md 3)"),
+    ENG_REAL(fuel_cut_on_rad_s, "fuel_cut_on_rpm", ATD_RPM, 0.0, 20000.0, 1, 0, "rpm",
+             "fuel cut starts above this speed with the throttle closed (rusefi dfco.cpp)"),
+    ENG_REAL(fuel_cut_off_rad_s, "fuel_cut_off_rpm", ATD_RPM, 0.0, 20000.0, 1, 0, "rpm",
+             "fuel resumes below this speed (rusefi dfco.cpp hysteresis, model.md 3)"),
+    ENG_REAL(min_speed_rad_s, "min_speed_rad_s", 1.0, 0.0, 100.0, 1, 0, "rad/s",
+             "numerical guard: divisions by crank speed use at least this speed (notes 8)"),
+};
+static const atd_param_table engine_table = {"engine", engine_entries,
+                                             sizeof engine_entries / sizeof engine_entries[0]};
+
+const atd_param_table *atd_engine_param_table(void)
+{
+    return &engine_table;
+}
+
+/* An SI value in the unit of its file key, for messages. */
+static double file_value(const atd_param_desc *d, double si)
+{
+    return si / d->scale;
+}
+
+static int order_error(atd_ctx *ctx, const char *low_key, double low_si, const char *high_key,
+                       double high_si, const char *why)
+{
+    const atd_param_desc *lo = atd_param_find(&engine_table, low_key);
+    const atd_param_desc *hi = atd_param_find(&engine_table, high_key);
+    return atd_ctx_error(ctx, ATD_ERR_RANGE,
+                         "engine.%s = %.9g %s must be below engine.%s = %.9g %s: %s", low_key,
+                         file_value(lo, low_si), lo->unit, high_key, file_value(hi, high_si),
+                         hi->unit, why);
+}
+
+/* beta1(alpha) = 1 - a1 c + a2 c^2 with c = cos(alpha); over 0..90 deg c runs over [0, 1]. */
+static double beta1_of_cos(const atd_engine_params *p, double c)
+{
+    return 1.0 - p->beta1_a1 * c + p->beta1_a2 * c * c;
+}
+
+static int check_cross(atd_ctx *ctx, const atd_engine_params *p)
+{
+    if (!(p->fuel_cut_off_rad_s < p->fuel_cut_on_rad_s)) {
+        return order_error(ctx, "fuel_cut_off_rpm", p->fuel_cut_off_rad_s, "fuel_cut_on_rpm",
+                           p->fuel_cut_on_rad_s, "the fuel cut needs a hysteresis band");
+    }
+    if (!(p->idle_speed_rad_s < p->fuel_cut_off_rad_s)) {
+        return order_error(ctx, "idle_speed_rpm", p->idle_speed_rad_s, "fuel_cut_off_rpm",
+                           p->fuel_cut_off_rad_s,
+                           "fuel must resume before the engine falls to idle");
+    }
+    if (!(p->lambda_efficiency_cap < p->lambda_misfire)) {
+        return order_error(ctx, "lambda_efficiency_cap", p->lambda_efficiency_cap,
+                           "lambda_misfire", p->lambda_misfire,
+                           "the efficiency is held only in the firing range");
+    }
+    if (!(p->lambda_ref < p->lambda_misfire)) {
+        return order_error(ctx, "lambda_ref", p->lambda_ref, "lambda_misfire", p->lambda_misfire,
+                           "the engine would never fire at its target mixture");
+    }
+    if (!(p->beta2_p1 < p->beta2_p2)) {
+        return order_error(ctx, "beta2_p1", p->beta2_p1, "beta2_p2", p->beta2_p2,
+                           "otherwise p_r^p1 - p_r^p2 is negative below p_r = 1");
+    }
+    if (!(p->film_tau_min_s <= p->film_tau_max_s)) {
+        return atd_ctx_error(ctx, ATD_ERR_RANGE,
+                             "engine.film_tau_min_s = %.9g s must not exceed "
+                             "engine.film_tau_max_s = %.9g s",
+                             p->film_tau_min_s, p->film_tau_max_s);
+    }
+    /* beta1 is a quadratic in c = cos(alpha); its minimum over c in [0, 1] is at an end or at
+     * the vertex. A negative value would make air flow out through a nearly closed plate. */
+    double bmin = fmin(beta1_of_cos(p, 0.0), beta1_of_cos(p, 1.0));
+    if (p->beta1_a2 > 0.0) {
+        double c_vertex = p->beta1_a1 / (2.0 * p->beta1_a2);
+        if (c_vertex > 0.0 && c_vertex < 1.0) {
+            bmin = fmin(bmin, beta1_of_cos(p, c_vertex));
+        }
+    }
+    if (bmin < 0.0) {
+        return atd_ctx_error(ctx, ATD_ERR_RANGE,
+                             "engine.beta1_a1 = %.9g and engine.beta1_a2 = %.9g make "
+                             "beta1 = 1 - a1 cos + a2 cos^2 negative (%.6g) between 0 and 90 deg",
+                             p->beta1_a1, p->beta1_a2, bmin);
+    }
+    return ATD_OK;
+}
+
+int atd_engine_init(atd_ctx *ctx, atd_engine *eng, const atd_engine_params *p)
+{
+    if (eng == NULL || p == NULL) {
+        return atd_ctx_error(ctx, ATD_ERR_INVALID, "atd_engine_init: NULL argument");
+    }
+    int rc = atd_params_check(ctx, &engine_table, p);
+    if (rc != ATD_OK) {
+        return rc;
+    }
+    rc = check_cross(ctx, p);
+    if (rc != ATD_OK) {
+        return rc;
+    }
+    eng->p = *p;
+    double k = p->heat_capacity_ratio;
+    double psi_max = sqrt(k) * pow(2.0 / (k + 1.0), (k + 1.0) / (2.0 * (k - 1.0)));
+    double area = 0.25 * ATD_PI * p->throttle_diameter_m * p->throttle_diameter_m;
+    eng->m_at1 = p->throttle_discharge_coeff * area * psi_max / sqrt(p->gas_constant_J_kgK);
+    return ATD_OK;
+}
+
+/* ---- Air path ------------------------------------------------------------------------- */
+
+static double beta1(const atd_engine_params *p, double alpha_deg)
+{
+    return beta1_of_cos(p, cos(alpha_deg * ATD_DEG));
+}
+
+/* Flow through a restriction with downstream/upstream pressure ratio p_r. At and above p_r = 1
+ * the flow would reverse, which a naturally aspirated manifold never needs: it is 0 there. */
+static double beta2(const atd_engine_params *p, double p_r)
+{
+    if (p_r < p->beta2_pc) {
+        return 1.0;
+    }
+    if (p_r >= 1.0) {
+        return 0.0;
+    }
+    return sqrt(pow(p_r, p->beta2_p1) - pow(p_r, p->beta2_p2)) / p->beta2_pn;
+}
+
+static double throttle_flow(const atd_engine *eng, double alpha_deg, double b2)
+{
+    const atd_engine_params *p = &eng->p;
+    double open_flow = eng->m_at1 * p->ambient_pressure_Pa / sqrt(p->ambient_temperature_K);
+    return (open_flow * beta1(p, alpha_deg) + p->leak_flow_kg_s) * b2;
+}
+
+typedef struct port_flow {
+    double mdot_kg_s; /* air into the cylinders */
+    double eta_v;     /* volumetric efficiency */
+    double p_ex_Pa;   /* exhaust pressure */
+} port_flow;
+
+/* A stopped or reversing crank pumps no air, so the speed enters as max(w, 0). */
+static port_flow port_air(const atd_engine_params *p, double w, double p_m)
+{
+    port_flow f;
+    double n = w / KRPM;
+    double eta_speed = p->vol_eff_e0 + (p->vol_eff_e1 + p->vol_eff_e2 * n) * n;
+    double swept = p->displacement_m3 * fmax(w, 0.0) / (4.0 * ATD_PI);
+    double rho_m = p_m / (p->gas_constant_J_kgK * p->manifold_temperature_K);
+    double ideal = eta_speed * rho_m * swept;
+    f.p_ex_Pa = p->ambient_pressure_Pa + p->exhaust_backpressure_coeff * ideal * ideal;
+    if (p_m <= 0.0) {
+        f.eta_v = 0.0;
+    } else {
+        double residual = (p->compression_ratio -
+                           pow(f.p_ex_Pa / p_m, 1.0 / p->residual_exponent)) /
+                          (p->compression_ratio - 1.0);
+        /* Below about 0.05 bar the residual gas would fill the whole cylinder: no fresh air. */
+        f.eta_v = fmax(0.0, eta_speed * residual);
+    }
+    f.mdot_kg_s = f.eta_v * rho_m * swept;
+    return f;
+}
+
+/* ---- Fuel path ------------------------------------------------------------------------ */
+
+typedef struct film_coeffs {
+    double fraction; /* X */
+    double tau_s;    /* tau_f */
+} film_coeffs;
+
+/* Hendricks' regressions (p in bar, n in krpm), clamped because tau_f turns negative at high
+ * speed and low pressure, outside the range they were fitted on. */
+static film_coeffs film(const atd_engine_params *p, double w, double p_m)
+{
+    film_coeffs c;
+    double n = w / KRPM;
+    double pb = p_m / ATD_BAR;
+    c.fraction = fmin(fmax(-0.277 * pb - 0.055 * n + 0.68, 0.0), p->film_fraction_max);
+    double dp = pb - 0.825;
+    double tau = 1.35 * (-0.672 * n + 1.68) * dp * dp + (-0.06 * n + 0.15) + 0.56;
+    c.tau_s = p->film_tau_scale * fmin(fmax(tau, p->film_tau_min_s), p->film_tau_max_s);
+    return c;
+}
+
+/* One crank revolution plus one firing interval (Hendricks' induction-to-power delay). */
+static double torque_delay(const atd_engine_params *p, double w)
+{
+    return 2.0 * ATD_PI / fmax(w, p->min_speed_rad_s) * (1.0 + 1.0 / (double)p->cylinders);
+}
+
+/* Injector command: the film-compensating inverse of the wall-wetting model, so that the
+ * cylinders get mdot_ap/(lambda_ref L_th) with exact film knowledge; an injector cannot suck
+ * fuel back, hence the clip at 0. */
+static double injection(const atd_engine_params *p, int fuel_cut, double mdot_ap, double m_ff,
+                        film_coeffs fc)
+{
+    if (fuel_cut) {
+        return 0.0;
+    }
+    double demand = mdot_ap / (p->lambda_ref * p->stoich_afr) - m_ff / fc.tau_s;
+    return fmax(0.0, demand / (1.0 - fc.fraction));
+}
+
+/* ---- Torque --------------------------------------------------------------------------- */
+
+/* Hendricks' efficiency factors (n in krpm, p in bar). eta_n turns negative below about
+ * 75 rpm and eta_lambda below lambda 0.43, far outside their fits: efficiency is kept >= 0. */
+static double indicated_efficiency(const atd_engine_params *p, double w, double p_m,
+                                   double lambda)
+{
+    double n = fmax(w, p->min_speed_rad_s) / KRPM;
+    double pb = p_m / ATD_BAR;
+    double lam = fmin(lambda, p->lambda_efficiency_cap);
+    double eta_n = 0.558 * (1.0 - 0.392 * pow(n, -0.36));
+    double eta_p = 0.9301 + 0.2154 * pb - 0.1657 * pb * pb;
+    double eta_l = -1.299 + 3.599 * lam - 1.332 * lam * lam;
+    return fmax(0.0, p->efficiency_scale * eta_n * eta_p * eta_l);
+}
+
+static double fmep_Pa(const atd_engine_params *p, double w)
+{
+    double n = w / KRPM;
+    return (p->fmep_f0_bar + (p->fmep_f1_bar + p->fmep_f2_bar * n) * n) * ATD_BAR;
+}
+
+/* lambda_misfire - lambda multiplied by L_th mdot_lag / flow scale: the same sign, but smooth
+ * and finite when the lagged fuel flow is zero (fuel cut). The idle valve capacity scales it
+ * to order one near idle. */
+static double misfire_indicator(const atd_engine_params *p, double mdot_ap, double mdot_lag)
+{
+    return (p->lambda_misfire * p->stoich_afr * mdot_lag - mdot_ap) / p->isc_max_flow_kg_s;
+}
+
+/* ---- Idle-speed control --------------------------------------------------------------- */
+
+static double isc_unsat(const atd_engine_params *p, double w, double u_i)
+{
+    return u_i + p->isc_kp_per_rad_s * (p->idle_speed_rad_s - w);
+}
+
+/* Valve position in each mode. In LINEAR the unclamped law is used, so that the right-hand
+ * side stays smooth up to the located saturation events. */
+static double isc_valve(const atd_engine_params *p, atd_isc_mode mode, double w, double u_i)
+{
+    switch (mode) {
+    case ATD_ISC_LINEAR:
+        return isc_unsat(p, w, u_i);
+    case ATD_ISC_SAT_LOW:
+        return 0.0;
+    case ATD_ISC_SAT_HIGH:
+        return 1.0;
+    case ATD_ISC_DASHPOT:
+        return p->dashpot_valve;
+    case ATD_ISC_FROZEN:
+    default:
+        return fmin(fmax(u_i, 0.0), 1.0);
+    }
+}
+
+static double isc_integrator_rate(const atd_engine_params *p, atd_isc_mode mode, double w,
+                                  double u_i, double valve)
+{
+    if (mode == ATD_ISC_FROZEN || mode == ATD_ISC_DASHPOT) {
+        return 0.0;
+    }
+    double e = p->idle_speed_rad_s - w;
+    return p->isc_ki_per_rad * e + (valve - isc_unsat(p, w, u_i)) / p->isc_antiwindup_time_s;
+}
+
+static int isc_pi_active(atd_isc_mode mode)
+{
+    return mode == ATD_ISC_LINEAR || mode == ATD_ISC_SAT_LOW || mode == ATD_ISC_SAT_HIGH;
+}
+
+/* ---- Right-hand side ------------------------------------------------------------------ */
+
+void atd_engine_derivatives(const atd_engine *eng, const atd_engine_modes *m, double alpha_deg,
+                            double w_rad_s, const double *x, double *dxdt, atd_engine_out *out)
+{
+    const atd_engine_params *p = &eng->p;
+    double p_m = x[ATD_ENG_X_MANIFOLD_PRESSURE];
+    double m_ff = x[ATD_ENG_X_FILM_MASS];
+    double lag = x[ATD_ENG_X_FUEL_LAG];
+    double u_i = x[ATD_ENG_X_ISC_INTEGRATOR];
+
+    double b2 = beta2(p, p_m / p->ambient_pressure_Pa);
+    double valve = isc_valve(p, m->isc, w_rad_s, u_i);
+    double mdot_at = throttle_flow(eng, alpha_deg, b2);
+    double mdot_isc = valve * p->isc_max_flow_kg_s * b2;
+    port_flow pf = port_air(p, w_rad_s, p_m);
+
+    film_coeffs fc = film(p, w_rad_s, p_m);
+    double mdot_fi = injection(p, m->fuel_cut, pf.mdot_kg_s, m_ff, fc);
+    double evaporation = m_ff / fc.tau_s;
+    double mdot_f = (1.0 - fc.fraction) * mdot_fi + evaporation;
+
+    double lambda = lag > 0.0 ? pf.mdot_kg_s / (p->stoich_afr * lag) : (double)INFINITY;
+    double t_ind = 0.0;
+    if (!m->misfire && lag > 0.0) {
+        double eta_i = indicated_efficiency(p, w_rad_s, p_m, lambda);
+        t_ind = p->fuel_lhv_J_kg * eta_i * lag / fmax(w_rad_s, p->min_speed_rad_s);
+    }
+    double t_loss = (fmep_Pa(p, w_rad_s) + pf.p_ex_Pa - p_m) * p->displacement_m3 / (4.0 * ATD_PI);
+
+    if (dxdt != NULL) {
+        dxdt[ATD_ENG_X_MANIFOLD_PRESSURE] = p->gas_constant_J_kgK * p->manifold_temperature_K /
+                                            p->manifold_volume_m3 *
+                                            (mdot_at + mdot_isc - pf.mdot_kg_s);
+        dxdt[ATD_ENG_X_FILM_MASS] = fc.fraction * mdot_fi - evaporation;
+        dxdt[ATD_ENG_X_FUEL_LAG] = (mdot_f - lag) / torque_delay(p, w_rad_s);
+        dxdt[ATD_ENG_X_ISC_INTEGRATOR] = isc_integrator_rate(p, m->isc, w_rad_s, u_i, valve);
+        dxdt[ATD_ENG_X_FUEL_USED] = mdot_fi;
+    }
+    if (out != NULL) {
+        out->torque_Nm = t_ind - t_loss;
+        out->indicated_torque_Nm = t_ind;
+        out->loss_torque_Nm = t_loss;
+        out->throttle_flow_kg_s = mdot_at;
+        out->isc_flow_kg_s = mdot_isc;
+        out->port_flow_kg_s = pf.mdot_kg_s;
+        out->injected_fuel_kg_s = mdot_fi;
+        out->cylinder_fuel_kg_s = mdot_f;
+        out->lambda = lambda;
+        out->isc_valve = valve;
+        out->vol_efficiency = pf.eta_v;
+        out->exhaust_pressure_Pa = pf.p_ex_Pa;
+    }
+}
+
+/* ---- Events and modes ----------------------------------------------------------------- */
+
+/* Returned by indicators that do not apply in the current modes: fixed sign, never a root. */
+#define INACTIVE_INDICATOR 1.0
+
+void atd_engine_indicators(const atd_engine *eng, const atd_engine_modes *m, double alpha_deg,
+                           double w_rad_s, const double *x, double *g)
+{
+    const atd_engine_params *p = &eng->p;
+    g[ATD_ENG_G_THROTTLE] = alpha_deg - p->closed_throttle_deg;
+    g[ATD_ENG_G_CUT_ON] = (m->throttle_closed && !m->fuel_cut)
+                              ? w_rad_s - p->fuel_cut_on_rad_s
+                              : INACTIVE_INDICATOR;
+    g[ATD_ENG_G_CUT_OFF] = m->fuel_cut ? w_rad_s - p->fuel_cut_off_rad_s : INACTIVE_INDICATOR;
+    if (isc_pi_active(m->isc)) {
+        double u = isc_unsat(p, w_rad_s, x[ATD_ENG_X_ISC_INTEGRATOR]);
+        g[ATD_ENG_G_ISC_LOW] = u;
+        g[ATD_ENG_G_ISC_HIGH] = u - 1.0;
+    } else {
+        g[ATD_ENG_G_ISC_LOW] = INACTIVE_INDICATOR;
+        g[ATD_ENG_G_ISC_HIGH] = INACTIVE_INDICATOR;
+    }
+    port_flow pf = port_air(p, w_rad_s, x[ATD_ENG_X_MANIFOLD_PRESSURE]);
+    g[ATD_ENG_G_MISFIRE] = misfire_indicator(p, pf.mdot_kg_s, x[ATD_ENG_X_FUEL_LAG]);
+}
+
+/* The comparisons include the boundary (>=, <=) on the side the mode moves to, so that a state
+ * exactly on a switching surface, as a root finder returns it, takes the new mode. */
+int atd_engine_update_modes(const atd_engine *eng, atd_engine_modes *m, double alpha_deg,
+                            double w_rad_s, double *x)
+{
+    const atd_engine_params *p = &eng->p;
+    atd_engine_modes old = *m;
+    int changed = 0;
+
+    m->throttle_closed = alpha_deg < p->closed_throttle_deg;
+
+    if (!m->throttle_closed) {
+        m->fuel_cut = 0;
+    } else if (m->fuel_cut) {
+        m->fuel_cut = !(w_rad_s <= p->fuel_cut_off_rad_s);
+    } else if (w_rad_s >= p->fuel_cut_on_rad_s) {
+        m->fuel_cut = 1;
+        /* Pre-load the integrator with the dash-pot position: the idle controller then
+         * resumes from an open valve and the speed does not undershoot when fuel returns. */
+        x[ATD_ENG_X_ISC_INTEGRATOR] = p->dashpot_valve;
+        changed = 1;
+    }
+
+    if (!m->throttle_closed) {
+        m->isc = ATD_ISC_FROZEN;
+    } else if (m->fuel_cut) {
+        m->isc = ATD_ISC_DASHPOT;
+    } else {
+        double u = isc_unsat(p, w_rad_s, x[ATD_ENG_X_ISC_INTEGRATOR]);
+        if (u < 0.0) {
+            m->isc = ATD_ISC_SAT_LOW;
+        } else if (u > 1.0) {
+            m->isc = ATD_ISC_SAT_HIGH;
+        } else {
+            m->isc = ATD_ISC_LINEAR;
+        }
+    }
+
+    port_flow pf = port_air(p, w_rad_s, x[ATD_ENG_X_MANIFOLD_PRESSURE]);
+    m->misfire = misfire_indicator(p, pf.mdot_kg_s, x[ATD_ENG_X_FUEL_LAG]) < 0.0;
+
+    if (m->throttle_closed != old.throttle_closed || m->fuel_cut != old.fuel_cut ||
+        m->isc != old.isc || m->misfire != old.misfire) {
+        changed = 1;
+    }
+    return changed;
+}
+
+/* ---- Steady states -------------------------------------------------------------------- */
+
+/* Bisection to the last representable bracket: parameter free, and the steady states come out
+ * exact to round-off, which the callers' zero-derivative checks rely on. Needs f(lo) and f(hi)
+ * of opposite sign (or zero). */
+typedef double (*scalar_fn)(const void *data, double v);
+
+static double bisect(scalar_fn f, const void *data, double lo, double hi, double f_lo)
+{
+    for (;;) {
+        double mid = 0.5 * (lo + hi);
+        if (!(mid > lo && mid < hi)) {
+            return mid;
+        }
+        double f_mid = f(data, mid);
+        if (f_mid == 0.0) {
+            return mid;
+        }
+        if ((f_mid > 0.0) == (f_lo > 0.0)) {
+            lo = mid;
+            f_lo = f_mid;
+        } else {
+            hi = mid;
+        }
+    }
+}
+
+typedef struct operating_point {
+    const atd_engine *eng;
+    double alpha_deg;
+    double w_rad_s;
+    double valve;
+} operating_point;
+
+/* Manifold mass balance: inflow through plate and bypass minus port flow. */
+static double manifold_residual(const void *data, double p_m)
+{
+    const operating_point *op = data;
+    const atd_engine_params *p = &op->eng->p;
+    double b2 = beta2(p, p_m / p->ambient_pressure_Pa);
+    double inflow = throttle_flow(op->eng, op->alpha_deg, b2) +
+                    op->valve * p->isc_max_flow_kg_s * b2;
+    return inflow - port_air(p, op->w_rad_s, p_m).mdot_kg_s;
+}
+
+/* Inflow decreases and port flow increases with p_m; at p_m = 0 nothing leaves, at p_m = p_a
+ * nothing enters, so [0, p_a] brackets the balance whenever the crank turns. */
+static double manifold_pressure(const operating_point *op)
+{
+    double f0 = manifold_residual(op, 0.0);
+    if (f0 <= 0.0) {
+        return 0.0;
+    }
+    return bisect(manifold_residual, op, 0.0, op->eng->p.ambient_pressure_Pa, f0);
+}
+
+/* Film and lag at equilibrium: the injector then delivers mdot_ap/(lambda_ref L_th), a share X
+ * of it keeps the film at X tau_f mdot_fi, and the lagged flow equals the cylinder flow. During
+ * a fuel cut the film has evaporated and no fuel flows. */
+static void steady_state(const operating_point *op, int fuel_cut, double *x,
+                         atd_engine_modes *m)
+{
+    const atd_engine_params *p = &op->eng->p;
+    double p_m = manifold_pressure(op);
+    double mdot_fi = 0.0;
+    film_coeffs fc = film(p, op->w_rad_s, p_m);
+    if (!fuel_cut) {
+        mdot_fi = port_air(p, op->w_rad_s, p_m).mdot_kg_s / (p->lambda_ref * p->stoich_afr);
+    }
+    x[ATD_ENG_X_MANIFOLD_PRESSURE] = p_m;
+    x[ATD_ENG_X_FILM_MASS] = fc.fraction * fc.tau_s * mdot_fi;
+    x[ATD_ENG_X_FUEL_LAG] = mdot_fi;
+    x[ATD_ENG_X_ISC_INTEGRATOR] = op->valve;
+    x[ATD_ENG_X_FUEL_USED] = 0.0;
+    /* FROZEN holds the valve at clamp(u_i) = valve and the integrator still. */
+    m->throttle_closed = op->alpha_deg < p->closed_throttle_deg;
+    m->fuel_cut = fuel_cut;
+    m->isc = ATD_ISC_FROZEN;
+    m->misfire = misfire_indicator(p, port_air(p, op->w_rad_s, p_m).mdot_kg_s,
+                                   x[ATD_ENG_X_FUEL_LAG]) < 0.0;
+}
+
+static int check_speed(atd_ctx *ctx, const atd_engine *eng, double w_rad_s, const char *fn)
+{
+    if (!isfinite(w_rad_s) || !(w_rad_s >= eng->p.min_speed_rad_s)) {
+        return atd_ctx_error(ctx, ATD_ERR_INVALID,
+                             "%s: crank speed %.6g rad/s must be finite and at least "
+                             "engine.min_speed_rad_s = %.6g rad/s",
+                             fn, w_rad_s, eng->p.min_speed_rad_s);
+    }
+    return ATD_OK;
+}
+
+int atd_engine_steady_at_speed(atd_ctx *ctx, const atd_engine *eng, double alpha_deg,
+                               double w_rad_s, int fuel_cut, double valve, double *x,
+                               atd_engine_out *out)
+{
+    int rc = check_speed(ctx, eng, w_rad_s, "atd_engine_steady_at_speed");
+    if (rc != ATD_OK) {
+        return rc;
+    }
+    if (!isfinite(alpha_deg) || !(valve >= 0.0 && valve <= 1.0)) {
+        return atd_ctx_error(ctx, ATD_ERR_INVALID,
+                             "atd_engine_steady_at_speed: throttle %.6g deg must be finite and "
+                             "idle valve %.6g must lie in [0, 1]",
+                             alpha_deg, valve);
+    }
+    operating_point op = {eng, alpha_deg, w_rad_s, valve};
+    atd_engine_modes m;
+    steady_state(&op, fuel_cut != 0, x, &m);
+    if (out != NULL) {
+        atd_engine_derivatives(eng, &m, alpha_deg, w_rad_s, x, NULL, out);
+    }
+    return ATD_OK;
+}
+
+/* Brake torque at idle speed, closed throttle, fuelled steady state with the valve at u. */
+static double idle_torque(const void *data, double u)
+{
+    const operating_point *base = data;
+    operating_point op = *base;
+    op.valve = u;
+    double x[ATD_ENG_NX];
+    atd_engine_modes m;
+    atd_engine_out out;
+    steady_state(&op, 0, x, &m);
+    atd_engine_derivatives(op.eng, &m, op.alpha_deg, op.w_rad_s, x, NULL, &out);
+    return out.torque_Nm;
+}
+
+typedef struct idle_target {
+    operating_point op;
+    double load_Nm;
+} idle_target;
+
+static double idle_residual(const void *data, double u)
+{
+    const idle_target *t = data;
+    return idle_torque(&t->op, u) - t->load_Nm;
+}
+
+int atd_engine_idle_steady(atd_ctx *ctx, const atd_engine *eng, double load_Nm, double *x,
+                           atd_engine_modes *m)
+{
+    const atd_engine_params *p = &eng->p;
+    if (!isfinite(load_Nm)) {
+        return atd_ctx_error(ctx, ATD_ERR_INVALID, "atd_engine_idle_steady: load %g N m is not "
+                             "a finite number", load_Nm);
+    }
+    idle_target t = {{eng, 0.0, p->idle_speed_rad_s, 0.0}, load_Nm};
+    double r_closed = idle_residual(&t, 0.0);
+    double r_open = idle_residual(&t, 1.0);
+    if (r_closed > 0.0 || r_open < 0.0) {
+        return atd_ctx_error(ctx, ATD_ERR_NO_STEADY_STATE,
+                             "engine idle at %.6g rpm: a load of %.6g N m is outside what the "
+                             "idle valve can hold (%.6g N m closed to %.6g N m fully open)",
+                             p->idle_speed_rad_s / ATD_RPM, load_Nm, r_closed + load_Nm,
+                             r_open + load_Nm);
+    }
+    double u = bisect(idle_residual, &t, 0.0, 1.0, r_closed);
+    t.op.valve = u;
+    steady_state(&t.op, 0, x, m);
+    /* At e = 0 the PI law gives valve = u_i = u: the linear mode holds the same equilibrium. */
+    atd_engine_update_modes(eng, m, 0.0, p->idle_speed_rad_s, x);
+    return ATD_OK;
+}

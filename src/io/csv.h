@@ -1,0 +1,28 @@
+/* CSV output written atomically: rows go to a temporary file beside the final one
+ * (final_path + ".partial-XXXXXX"), which becomes final_path only on commit. A run that fails
+ * or is interrupted therefore never leaves a truncated file under the final name. Internal to
+ * the library (not installed). */
+#ifndef ATD_IO_CSV_H
+#define ATD_IO_CSV_H
+
+#include <stddef.h>
+
+#include "atdrive/context.h"
+#include "atdrive/model.h"
+
+typedef struct atd_csv atd_csv;
+
+/* Creates the temporary file and writes the header row (the column names, comma-separated).
+ * cols[ncols] must outlive the writer. NULL on failure, with the path and the system's reason
+ * on ctx. */
+atd_csv *atd_csv_open(atd_ctx *ctx, const char *final_path, const atd_var *cols, size_t ncols);
+/* Appends one row of ncols values (%.10g; NaN and infinities as nan, inf, -inf). Output is
+ * buffered; ATD_ERR_IO when the write fails (the writer stays valid for atd_csv_abort). */
+int atd_csv_row(atd_csv *csv, const double *y);
+/* Flushes, fsyncs and closes the temporary file, then renames it to final_path. Frees the
+ * writer in every case; on failure the temporary file is removed. NULL gives ATD_ERR_INVALID. */
+int atd_csv_commit(atd_csv *csv);
+/* Closes and removes the temporary file and frees the writer; NULL is accepted. */
+void atd_csv_abort(atd_csv *csv);
+
+#endif

@@ -1,0 +1,123 @@
+/* Assembly dispatch (rig or driveline) and the one-call scenario runner. */
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "atdrive/status.h"
+#include "model/assembly_internal.h"
+
+atd_assembly *atd_assembly_create(atd_ctx *ctx, const atd_scenario *scenario)
+{
+    if (scenario == NULL) {
+        atd_ctx_error(ctx, ATD_ERR_INVALID, "atd_assembly_create: no scenario");
+        return NULL;
+    }
+    atd_assembly *a = calloc(1, sizeof *a);
+    if (a == NULL) {
+        atd_ctx_error(ctx, ATD_ERR_NOMEM, "out of memory");
+        return NULL;
+    }
+    a->kind = scenario->kind;
+    int rc;
+    switch (scenario->kind) {
+    case ATD_SCENARIO_RIG:
+        rc = atd_rig_build(ctx, scenario, a);
+        break;
+    case ATD_SCENARIO_DRIVELINE:
+        rc = atd_driveline_build(ctx, scenario, a);
+        break;
+    default:
+        rc = atd_ctx_error(ctx, ATD_ERR_INVALID, "unknown scenario kind %d", (int)scenario->kind);
+    }
+    if (rc != ATD_OK) {
+        free(a);
+        return NULL;
+    }
+    return a;
+}
+
+void atd_assembly_destroy(atd_assembly *a)
+{
+    if (a) {
+        if (a->destroy) {
+            a->destroy(a->impl);
+        }
+        free(a);
+    }
+}
+
+const atd_model *atd_assembly_model(const atd_assembly *a)
+{
+    return &a->model;
+}
+
+int atd_assembly_initial_state(atd_assembly *a, double *x)
+{
+    return a->initial_state(a->impl, x);
+}
+
+const atd_var *atd_scenario_outputs(atd_scenario_kind kind, size_t *ny)
+{
+    return kind == ATD_SCENARIO_RIG ? atd_rig_outputs(ny) : atd_driveline_outputs(ny);
+}
+
+/* Keeps the last row for the result and forwards rows to the caller. */
+typedef struct run_sink {
+    atd_row_fn row;
+    void *user;
+    atd_run_result *result;
+} run_sink;
+
+static int run_row(void *user, double t, const double *y, size_t ny, atd_row_kind kind)
+{
+    run_sink *s = user;
+    if (s->result) {
+        size_t n = ny < 64 ? ny : 64;
+        memcpy(s->result->final_row, y, n * sizeof *y);
+        s->result->ny = ny;
+    }
+    return s->row ? s->row(s->user, t, y, ny, kind) : 0;
+}
+
+static double now_s(void)
+{
+    struct timespec ts;
+    timespec_get(&ts, TIME_UTC);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+int atd_run_scenario(atd_ctx *ctx, const atd_scenario *scenario, atd_row_fn row, void *user,
+                     atd_run_result *result)
+{
+    atd_assembly *a = atd_assembly_create(ctx, scenario);
+    if (a == NULL) {
+        return atd_ctx_status(ctx) != ATD_OK ? atd_ctx_status(ctx) : ATD_ERR_INVALID;
+    }
+    const atd_model *m = atd_assembly_model(a);
+    double *x = calloc(m->nx, sizeof *x);
+    if (x == NULL) {
+        atd_assembly_destroy(a);
+        return atd_ctx_error(ctx, ATD_ERR_NOMEM, "out of memory");
+    }
+    if (result) {
+        memset(result, 0, sizeof *result);
+    }
+    int rc = atd_assembly_initial_state(a, x);
+    if (rc == ATD_OK) {
+        run_sink sink = {row, user, result};
+        double t0 = scenario->t_start_s;
+        double start = now_s();
+        rc = atd_simulate(ctx, m, t0, t0 + scenario->duration_s, scenario->output_interval_s, x,
+                          &scenario->solver, run_row, &sink, result ? &result->stats : NULL);
+        if (result) {
+            result->wall_s = now_s() - start;
+            result->t_end_s = t0 + scenario->duration_s;
+            if (rc == ATD_OK && m->ops->energy_audit) {
+                m->ops->energy_audit(m->self, result->t_end_s, x, &result->audit);
+            }
+        }
+    }
+    free(x);
+    atd_assembly_destroy(a);
+    return rc;
+}

@@ -1,0 +1,21 @@
+/* How an assembly kind plugs into atd_assembly (internal header). */
+#ifndef ATD_ASSEMBLY_INTERNAL_H
+#define ATD_ASSEMBLY_INTERNAL_H
+
+#include "atdrive/assembly.h"
+
+struct atd_assembly {
+    atd_model model;                        /* filled by the kind's build function */
+    atd_scenario_kind kind;
+    void *impl;                             /* the kind's own object */
+    void (*destroy)(void *impl);
+    int (*initial_state)(void *impl, double *x);
+};
+
+/* Build functions of the assembly kinds: fill a (model, impl, destroy, initial_state). */
+int atd_rig_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a);
+int atd_driveline_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a);
+const atd_var *atd_rig_outputs(size_t *ny);
+const atd_var *atd_driveline_outputs(size_t *ny);
+
+#endif

@@ -1,0 +1,238 @@
+/* Converter-level hybrid logic: see coupling.h.
+ *
+ * Flow modes (model.md section 1). With the flow stuck (Q == 0 constrained) the reaction of
+ * the flow constraint is lambda_Q = rho*sum(S_i dw_i/dt), so the driving pressures are
+ * F+ = H(0+) - lambda_Q and F- = H(0-) - lambda_Q. The flow starts forward when F+ > L0 and
+ * in reverse when F- < -L0, L0 being the zero-flow shock-loss pressure. When a moving flow
+ * reaches Q = 0 it is first stuck; the rules then decide at the same instant whether it
+ * continues into the other direction, sticks, or (never the way it came) restarts.
+ *
+ * Stator one-way clutch: HELD while its holding torque (the reaction lambda_s) is >= 0;
+ * FREE otherwise; held again when the free stator comes back to 0 decelerating. Stator
+ * events are suspended while the flow is stuck (no fluid torque acts on it).
+ *
+ * Lock-up clutch: OPEN until commanded; SLIPPING with T_c = T_cap*dir, dir = sgn(w_p - w_t);
+ * LOCKED when the slip reaches 0 and the reaction |T_c| fits the static capacity, otherwise
+ * the slip continues the other way; LOCKED -> SLIPPING when |T_c| exceeds it. */
+#include <math.h>
+
+#include "model/coupling.h"
+
+void atd_cpl_forces(const atd_tc *tc, const atd_mech *m, const double *v, double clutch_Nm,
+                    double *F, atd_tc_fluid *fluid)
+{
+    atd_tc_fluid fl = {0};
+    if (!m->active[ATD_CON_FLOW]) {
+        atd_tc_eval(tc, v, v[ATD_V_Q], m->flow, &fl);
+    } else {
+        fl.head_Pa = 0.0;
+    }
+    F[ATD_V_P] = -fl.tau_p_Nm - clutch_Nm;
+    F[ATD_V_T] = -fl.tau_t_Nm + clutch_Nm;
+    F[ATD_V_S] = -fl.tau_s_Nm;
+    F[ATD_V_Q] = m->active[ATD_CON_FLOW] ? 0.0 : fl.head_Pa - fl.loss_Pa;
+    if (fluid) {
+        *fluid = fl;
+    }
+}
+
+double atd_cpl_clutch_torque(const atd_mech *m, double capacity_Nm)
+{
+    return m->lock == ATD_LOCK_SLIPPING ? (double)m->lock_dir * capacity_Nm : 0.0;
+}
+
+double atd_cpl_clutch_transmitted(const atd_mech *m, const double *lambda, double capacity_Nm)
+{
+    if (m->lock == ATD_LOCK_LOCKED) {
+        /* The lock constraint's reaction acts +lambda on the pump and -lambda on the
+         * turbine; the clutch torque from pump to turbine is its negative. */
+        return -lambda[ATD_CON_LOCK];
+    }
+    return atd_cpl_clutch_torque(m, capacity_Nm);
+}
+
+/* Driving pressures F+ and F- and the threshold L0 while the flow is stuck. */
+static void stuck_pressures(const atd_tc *tc, const double *v, const double *lambda,
+                            double *fplus, double *fminus, double *l0)
+{
+    *fplus = atd_tc_zero_flow_head(tc, v, ATD_FLOW_FORWARD) - lambda[ATD_CON_FLOW];
+    *fminus = atd_tc_zero_flow_head(tc, v, ATD_FLOW_REVERSE) - lambda[ATD_CON_FLOW];
+    *l0 = atd_tc_zero_flow_loss(tc, v);
+}
+
+void atd_cpl_indicators(const atd_tc *tc, const atd_mech *m, const double *v,
+                        const double *lambda, double static_capacity_Nm, double *g)
+{
+    int stuck = m->active[ATD_CON_FLOW];
+    if (stuck) {
+        double fp, fm, l0;
+        stuck_pressures(tc, v, lambda, &fp, &fm, &l0);
+        g[ATD_CPL_G_FLOW_A] = l0 - fp;
+        g[ATD_CPL_G_FLOW_B] = l0 + fm;
+        g[ATD_CPL_G_STATOR] = 1.0;
+    } else {
+        g[ATD_CPL_G_FLOW_A] = (double)m->flow * v[ATD_V_Q];
+        g[ATD_CPL_G_FLOW_B] = 1.0;
+        g[ATD_CPL_G_STATOR] = m->active[ATD_CON_STATOR] ? lambda[ATD_CON_STATOR] : v[ATD_V_S];
+    }
+    switch (m->lock) {
+    case ATD_LOCK_SLIPPING:
+        g[ATD_CPL_G_LOCK_A] = (double)m->lock_dir * (v[ATD_V_P] - v[ATD_V_T]);
+        g[ATD_CPL_G_LOCK_B] = 1.0;
+        break;
+    case ATD_LOCK_LOCKED: {
+        double tc_Nm = -lambda[ATD_CON_LOCK];
+        g[ATD_CPL_G_LOCK_A] = static_capacity_Nm - tc_Nm;
+        g[ATD_CPL_G_LOCK_B] = static_capacity_Nm + tc_Nm;
+        break;
+    }
+    default:
+        g[ATD_CPL_G_LOCK_A] = 1.0;
+        g[ATD_CPL_G_LOCK_B] = 1.0;
+        break;
+    }
+}
+
+void atd_cpl_flags_from_roots(const atd_mech *m, const int *roots, atd_cpl_flags *f)
+{
+    if (roots == NULL) {
+        return;
+    }
+    if (roots[ATD_CPL_G_FLOW_A] && !m->active[ATD_CON_FLOW]) {
+        f->flow_zero = 1;
+    }
+    if (roots[ATD_CPL_G_STATOR] && !m->active[ATD_CON_STATOR] && !m->active[ATD_CON_FLOW]) {
+        f->stator_zero = 1;
+    }
+    if (roots[ATD_CPL_G_LOCK_A] && m->lock == ATD_LOCK_SLIPPING) {
+        f->slip_zero = 1;
+    }
+}
+
+/* Activates constraint k, projecting v onto it; returns a negative value if singular. */
+static int activate(atd_mech *m, atd_con k, double *v, double *loss)
+{
+    m->active[k] = 1;
+    if (atd_mech_factor(m) != 0) {
+        return -1;
+    }
+    *loss += atd_mech_project(m, v);
+    return 0;
+}
+
+static int deactivate(atd_mech *m, atd_con k)
+{
+    m->active[k] = 0;
+    return atd_mech_factor(m) != 0 ? -1 : 0;
+}
+
+static int sgn(double x)
+{
+    return (x > 0.0) - (x < 0.0);
+}
+
+int atd_cpl_rules(const atd_tc *tc, atd_mech *m, double t, double *v, int commanded,
+                  double capacity_Nm, double static_capacity_Nm, atd_cpl_flags *f,
+                  atd_cpl_solve_fn solve, void *self, double *event_loss_J)
+{
+    double dv[ATD_V_MAX], lambda[ATD_CON_COUNT];
+    int rc = solve(self, t, v, dv, lambda);
+    if (rc < 0) {
+        return rc;
+    }
+
+    /* Torus flow. */
+    if (!m->active[ATD_CON_FLOW]) {
+        int reached = f->flow_zero || (double)m->flow * v[ATD_V_Q] < 0.0;
+        if (reached) {
+            f->flow_zero = 0;
+            f->stuck_from = m->flow;
+            v[ATD_V_Q] = 0.0;
+            return activate(m, ATD_CON_FLOW, v, event_loss_J) < 0 ? -1 : 1;
+        }
+    } else {
+        double fp, fm, l0;
+        stuck_pressures(tc, v, lambda, &fp, &fm, &l0);
+        atd_flow_mode next = ATD_FLOW_STUCK;
+        if (fm < -l0 && f->stuck_from != ATD_FLOW_REVERSE) {
+            next = ATD_FLOW_REVERSE;
+        } else if (fp > l0 && f->stuck_from != ATD_FLOW_FORWARD) {
+            next = ATD_FLOW_FORWARD;
+        }
+        if (next != ATD_FLOW_STUCK) {
+            m->flow = next;
+            f->stuck_from = 0;
+            return deactivate(m, ATD_CON_FLOW) < 0 ? -1 : 1;
+        }
+    }
+
+    /* Stator one-way clutch (suspended while the flow is stuck). */
+    if (!m->active[ATD_CON_FLOW]) {
+        if (m->active[ATD_CON_STATOR]) {
+            if (lambda[ATD_CON_STATOR] < 0.0) {
+                return deactivate(m, ATD_CON_STATOR) < 0 ? -1 : 1;
+            }
+        } else if ((f->stator_zero || v[ATD_V_S] < 0.0) && dv[ATD_V_S] <= 0.0) {
+            f->stator_zero = 0;
+            v[ATD_V_S] = 0.0;
+            return activate(m, ATD_CON_STATOR, v, event_loss_J) < 0 ? -1 : 1;
+        }
+        f->stator_zero = 0;
+    }
+
+    /* Lock-up clutch. */
+    if (!commanded) {
+        if (m->lock != ATD_LOCK_OPEN) {
+            int was_locked = m->lock == ATD_LOCK_LOCKED;
+            m->lock = ATD_LOCK_OPEN;
+            if (was_locked) {
+                return deactivate(m, ATD_CON_LOCK) < 0 ? -1 : 1;
+            }
+            return 1;
+        }
+        return 0;
+    }
+    double slip = v[ATD_V_P] - v[ATD_V_T];
+    switch (m->lock) {
+    case ATD_LOCK_OPEN:
+        m->lock = ATD_LOCK_SLIPPING;
+        m->lock_dir = slip >= 0.0 ? 1 : -1;
+        f->slip_zero = slip == 0.0;
+        return 1;
+    case ATD_LOCK_SLIPPING:
+        if (f->slip_zero || sgn(slip) != m->lock_dir) {
+            f->slip_zero = 0;
+            if (activate(m, ATD_CON_LOCK, v, event_loss_J) < 0) {
+                return -1;
+            }
+            m->lock = ATD_LOCK_LOCKED;
+            rc = solve(self, t, v, dv, lambda);
+            if (rc < 0) {
+                return rc;
+            }
+            double tc_Nm = -lambda[ATD_CON_LOCK];
+            if (fabs(tc_Nm) > static_capacity_Nm) {
+                /* The clutch cannot hold: it keeps slipping, in the direction the required
+                 * torque drives the slip. */
+                m->lock = ATD_LOCK_SLIPPING;
+                m->lock_dir = tc_Nm > 0.0 ? 1 : -1;
+                if (deactivate(m, ATD_CON_LOCK) < 0) {
+                    return -1;
+                }
+            }
+            return 1;
+        }
+        return 0;
+    case ATD_LOCK_LOCKED: {
+        double tc_Nm = -lambda[ATD_CON_LOCK];
+        if (fabs(tc_Nm) > static_capacity_Nm) {
+            m->lock = ATD_LOCK_SLIPPING;
+            m->lock_dir = tc_Nm > 0.0 ? 1 : -1;
+            return deactivate(m, ATD_CON_LOCK) < 0 ? -1 : 1;
+        }
+        return 0;
+    }
+    }
+    (void)capacity_Nm;
+    return 0;
+}

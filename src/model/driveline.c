@@ -1,0 +1,686 @@
+/* Automatic driveline (paper Fig. 6): mean-value engine whose crank is the converter pump
+ * shaft, the converter with its lock-up clutch, a stepped gearbox with final drive and shift
+ * schedule, and the vehicle (model.md sections 2-4).
+ *
+ * Mechanical coordinates v = [w_e, w_t, w_s, Q, w_w] with the bordered formulation of mech.h:
+ *   M = converter matrix + J_e on the pump shaft + (m r^2 + J_w) on the wheel coordinate
+ *   F = [T_e - tau_p - T_c,  -tau_t + T_c,  -tau_s,  H - Delta p_L,
+ *        -dir*(r m g C_rr + T_brake) - r F_aero]          (wheel row while moving)
+ *   in gear: w_t = G w_w, G = GR_i * FD; the reaction T_gb (gearbox input torque) acts -T_gb
+ *   on the turbine and G*eta*T_gb (driving, T_gb >= 0) or G*T_gb/eta (coasting) on the wheel.
+ *   F_aero = 1/2 rho_air C_d A v|v|, v = r w_w. At standstill rolling resistance and brake
+ *   hold the wheel (a constraint) while the holding torque fits r m g C_rr + T_brake.
+ * Engine states follow engine.h; energy accumulators: engine work, fluid, slip, gearbox,
+ * road (rolling + aerodynamic) and brake losses. Shifts reset the turbine speed to G_new w_w
+ * (wheel and engine speeds continuous); the kinetic-energy jump is booked as shift energy.
+ * Energy audit: E_engine = Delta KE + fluid + slip + gearbox + shift + road + brake + events. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "atdrive/status.h"
+#include "model/assembly_internal.h"
+#include "model/coupling.h"
+
+enum {
+    DX_DIST = 5,
+    DX_ENG = 6,
+    DX_E_ENGINE = DX_ENG + ATD_ENG_NX,
+    DX_E_FLUID,
+    DX_E_SLIP,
+    DX_E_GEAR,
+    DX_E_ROAD,
+    DX_E_BRAKE,
+    DL_NX
+};
+
+enum {
+    DG_ENG = ATD_CPL_NG,
+    DG_POWER_FLOW = DG_ENG + ATD_ENG_NG,
+    DG_WHEEL_A,
+    DG_WHEEL_B,
+    DG_UP_SPEED,
+    DG_UP_ENGINE,
+    DG_DOWN_SPEED,
+    DL_NG
+};
+
+#define DL_OUTPUTS(X)                                                                      \
+    X(TIME, "time_s", "s", "simulation time")                                              \
+    X(THROTTLE, "throttle_deg", "deg", "throttle plate angle")                             \
+    X(WE, "engine_speed_rad_s", "rad/s", "engine (and pump) speed")                        \
+    X(NE, "engine_speed_rpm", "rpm", "engine speed")                                       \
+    X(TE, "engine_torque_Nm", "N m", "engine brake torque at the crank")                   \
+    X(PM, "manifold_pressure_Pa", "Pa", "intake manifold pressure")                        \
+    X(FUEL_RATE, "fuel_rate_kg_s", "kg/s", "injected fuel flow")                           \
+    X(FUEL_USED, "fuel_used_kg", "kg", "injected fuel since the start")                    \
+    X(LAMBDA, "lambda", "-", "air/fuel equivalence ratio in the cylinders")                \
+    X(FUEL_CUT, "fuel_cut", "-", "1 while deceleration fuel cut-off is active")            \
+    X(ISC, "idle_valve", "-", "idle bypass valve position")                                \
+    X(AIR, "air_flow_kg_s", "kg/s", "air flow into the cylinders")                         \
+    X(POWER, "engine_power_W", "W", "engine brake power")                                  \
+    X(WT, "turbine_speed_rad_s", "rad/s", "turbine speed")                                 \
+    X(WS, "stator_speed_rad_s", "rad/s", "stator speed")                                   \
+    X(Q, "flow_m3_s", "m3/s", "torus flow (> 0 forward)")                                  \
+    X(TP, "pump_torque_Nm", "N m", "converter torque on the pump side incl. lock-up")      \
+    X(TT, "turbine_torque_Nm", "N m", "converter torque delivered to the turbine")         \
+    X(SR, "speed_ratio", "-", "turbine/pump speed")                                        \
+    X(TR, "torque_ratio", "-", "turbine/pump torque (converter internal)")                 \
+    X(EFF, "efficiency", "-", "SR*TR")                                                     \
+    X(STATOR_HELD, "stator_held", "-", "1 held by the one-way clutch")                     \
+    X(FLOW_MODE, "flow_mode", "-", "1 forward, 0 stuck, -1 reverse")                       \
+    X(LOCKUP, "lockup_state", "-", "0 open, 1 slipping, 2 locked")                         \
+    X(TC, "lockup_torque_Nm", "N m", "lock-up clutch torque from pump to turbine")         \
+    X(GEAR, "gear", "-", "engaged gear, 0 in neutral")                                     \
+    X(SELECTOR, "selector", "-", "1 drive, 0 neutral")                                     \
+    X(TGB, "gearbox_input_torque_Nm", "N m", "torque from the turbine into the gearbox")   \
+    X(V, "vehicle_speed_m_s", "m/s", "forward velocity")                                   \
+    X(VKMH, "vehicle_speed_kmh", "km/h", "forward velocity")                               \
+    X(ACC, "acceleration_m_s2", "m/s^2", "forward acceleration dv/dt from the model")      \
+    X(DIST, "distance_m", "m", "distance travelled")                                       \
+    X(E_ENG, "engine_work_J", "J", "engine brake work since the start")                    \
+    X(E_KIN, "kinetic_energy_change_J", "J", "kinetic energy change of all inertias")      \
+    X(E_FLUID, "fluid_loss_J", "J", "converter fluid loss")                                \
+    X(E_SLIP, "slip_loss_J", "J", "lock-up clutch slip loss")                              \
+    X(E_GEAR, "gearbox_loss_J", "J", "gearbox loss")                                       \
+    X(E_SHIFT, "shift_loss_J", "J", "kinetic energy lost in shift and selector jumps")     \
+    X(E_ROAD, "road_loss_J", "J", "rolling and aerodynamic loss")                          \
+    X(E_BRAKE, "brake_work_J", "J", "service brake work")                                  \
+    X(RESIDUAL, "energy_residual_J", "J", "engine work minus all terms")
+
+enum {
+#define DL_ENUM_(id, name, unit, desc) DY_##id,
+    DL_OUTPUTS(DL_ENUM_)
+#undef DL_ENUM_
+        DL_NY
+};
+
+static const atd_var dl_outputs[DL_NY] = {
+#define DL_VAR_(id, name, unit, desc) {name, unit, desc},
+    DL_OUTPUTS(DL_VAR_)
+#undef DL_VAR_
+};
+
+static const char *const dl_state_names[DL_NX] = {
+    "engine_speed_rad_s", "turbine_speed_rad_s", "stator_speed_rad_s", "flow_m3_s",
+    "wheel_speed_rad_s", "distance_m", "manifold_pressure_Pa", "film_mass_kg",
+    "fuel_lag_kg_s", "isc_integrator", "fuel_used_kg", "engine_work_J", "fluid_loss_J",
+    "slip_loss_J", "gearbox_loss_J", "road_loss_J", "brake_work_J"};
+
+typedef struct driveline {
+    atd_ctx *ctx;
+    atd_scenario s;
+    atd_tc tc;
+    atd_engine eng;
+    atd_mech mech;
+    double x_nominal[DL_NX];
+    /* Discrete state. */
+    atd_engine_modes em;
+    int gear;               /* 1..n: selected gear (kept in neutral for re-engagement) */
+    int drive;              /* selector in drive */
+    int power_dir;          /* +1 driving (eta), -1 coasting (1/eta) */
+    int wheel_dir;          /* +1 / -1 direction while moving */
+    int commanded;          /* lock-up clutch commanded */
+    double t_command;       /* [s] */
+    double t_gear;          /* when the current gear was entered [s] */
+    double shift_loss_J;    /* kinetic energy lost in ratio jumps */
+    double event_loss_J;    /* kinetic energy lost in velocity projections */
+    double kinetic0_J;
+    double t_last_event;
+    atd_cpl_flags flags;
+} driveline;
+
+static double overall_ratio(const driveline *d, int gear)
+{
+    return d->s.gearbox.ratio[gear - 1] * d->s.gearbox.final_drive_ratio;
+}
+
+static double gear_eff(const driveline *d)
+{
+    double eta = d->s.gearbox.efficiency[d->gear - 1];
+    return d->power_dir >= 0 ? eta : 1.0 / eta;
+}
+
+/* Sets the mechanics' gear data from the discrete state and refactors. */
+static int apply_gear(driveline *d)
+{
+    d->mech.active[ATD_CON_GEAR] = d->drive;
+    d->mech.gear_ratio = overall_ratio(d, d->gear);
+    d->mech.gear_eff = gear_eff(d);
+    return atd_mech_factor(&d->mech);
+}
+
+static double capacity(const driveline *d, double t)
+{
+    return d->commanded ? atd_lockup_capacity(&d->s.lockup, t - d->t_command) : 0.0;
+}
+
+static double hold_capacity(const driveline *d, double t)
+{
+    const atd_vehicle_params *vp = &d->s.vehicle;
+    return vp->tyre_radius_m * vp->mass_kg * vp->gravity_m_s2 * vp->rolling_resistance_coeff +
+           atd_profile_eval(&d->s.driveline.brake_Nm, t);
+}
+
+/* Road-load pieces at wheel speed ww while moving. */
+static void road_load(const driveline *d, double t, double ww, double *roll_Nm, double *aero_Nm,
+                      double *brake_Nm)
+{
+    const atd_vehicle_params *vp = &d->s.vehicle;
+    double r = vp->tyre_radius_m;
+    double v = r * ww;
+    if (d->mech.active[ATD_CON_WHEEL]) {
+        *roll_Nm = *aero_Nm = *brake_Nm = 0.0;
+        return;
+    }
+    double dir = (double)d->wheel_dir;
+    *roll_Nm = dir * r * vp->mass_kg * vp->gravity_m_s2 * vp->rolling_resistance_coeff;
+    *aero_Nm = r * 0.5 * vp->air_density_kg_m3 * vp->drag_coeff * vp->frontal_area_m2 * v * fabs(v);
+    *brake_Nm = dir * atd_profile_eval(&d->s.driveline.brake_Nm, t);
+}
+
+typedef struct dl_eval {
+    double v[ATD_V_MAX], F[ATD_V_MAX], dv[ATD_V_MAX], lambda[ATD_CON_COUNT];
+    atd_tc_fluid fl;
+    atd_engine_out eo;
+    double deng[ATD_ENG_NX];
+    double throttle_deg, clutch_kin_Nm, roll_Nm, aero_Nm, brake_Nm;
+} dl_eval;
+
+/* Everything at (t, x) in the current modes; x_eng are the engine states. */
+static void dl_evaluate(const driveline *d, double t, const double *v, const double *x_eng,
+                        dl_eval *e)
+{
+    memcpy(e->v, v, sizeof e->v);
+    e->throttle_deg = atd_profile_eval(&d->s.driveline.throttle_deg, t);
+    atd_engine_derivatives(&d->eng, &d->em, e->throttle_deg, v[ATD_V_P], x_eng, e->deng, &e->eo);
+    e->clutch_kin_Nm = atd_cpl_clutch_torque(&d->mech, capacity(d, t));
+    atd_cpl_forces(&d->tc, &d->mech, v, e->clutch_kin_Nm, e->F, &e->fl);
+    e->F[ATD_V_P] += e->eo.torque_Nm;
+    road_load(d, t, v[ATD_V_W], &e->roll_Nm, &e->aero_Nm, &e->brake_Nm);
+    e->F[ATD_V_W] = -(e->roll_Nm + e->aero_Nm + e->brake_Nm);
+    atd_mech_solve(&d->mech, e->F, e->dv, e->lambda);
+}
+
+/* Engine states currently being used in the event iteration. */
+typedef struct dl_solve_ctx {
+    driveline *d;
+    const double *x_eng;
+} dl_solve_ctx;
+
+static int dl_solve(void *self, double t, const double *v, double *dv, double *lambda)
+{
+    dl_solve_ctx *c = self;
+    dl_eval e;
+    dl_evaluate(c->d, t, v, c->x_eng, &e);
+    memcpy(dv, e.dv, sizeof e.dv);
+    memcpy(lambda, e.lambda, sizeof e.lambda);
+    return 0;
+}
+
+static int dl_derivatives(void *self, double t, const double *x, double *dxdt)
+{
+    driveline *d = self;
+    double v[ATD_V_MAX];
+    dl_eval e;
+    atd_mech_physical(&d->mech, x, v);
+    dl_evaluate(d, t, v, x + DX_ENG, &e);
+    for (int i = 0; i < 5; i++) {
+        dxdt[i] = atd_mech_dependent(&d->mech, i) ? 0.0 : e.dv[i];
+    }
+    dxdt[DX_DIST] = d->s.vehicle.tyre_radius_m * v[ATD_V_W];
+    memcpy(dxdt + DX_ENG, e.deng, sizeof e.deng);
+    dxdt[DX_E_ENGINE] = e.eo.torque_Nm * v[ATD_V_P];
+    dxdt[DX_E_FLUID] = e.fl.loss_power_W;
+    dxdt[DX_E_SLIP] = e.clutch_kin_Nm * (v[ATD_V_P] - v[ATD_V_T]);
+    dxdt[DX_E_GEAR] = d->mech.active[ATD_CON_GEAR]
+                          ? e.lambda[ATD_CON_GEAR] * v[ATD_V_T] * (1.0 - d->mech.gear_eff)
+                          : 0.0;
+    dxdt[DX_E_ROAD] = (e.roll_Nm + e.aero_Nm) * v[ATD_V_W];
+    dxdt[DX_E_BRAKE] = e.brake_Nm * v[ATD_V_W];
+    return 0;
+}
+
+static int dl_indicators(void *self, double t, const double *x, double *g)
+{
+    driveline *d = self;
+    double v[ATD_V_MAX];
+    dl_eval e;
+    atd_mech_physical(&d->mech, x, v);
+    dl_evaluate(d, t, v, x + DX_ENG, &e);
+    double cap = capacity(d, t);
+    atd_cpl_indicators(&d->tc, &d->mech, v, e.lambda, cap * d->s.lockup.static_factor, g);
+    atd_engine_indicators(&d->eng, &d->em, e.throttle_deg, v[ATD_V_P], x + DX_ENG, g + DG_ENG);
+    g[DG_POWER_FLOW] = d->mech.active[ATD_CON_GEAR]
+                           ? (double)d->power_dir * e.lambda[ATD_CON_GEAR] : 1.0;
+    if (d->mech.active[ATD_CON_WHEEL]) {
+        double hc = hold_capacity(d, t);
+        g[DG_WHEEL_A] = hc - e.lambda[ATD_CON_WHEEL];
+        g[DG_WHEEL_B] = hc + e.lambda[ATD_CON_WHEEL];
+    } else {
+        g[DG_WHEEL_A] = (double)d->wheel_dir * v[ATD_V_W];
+        g[DG_WHEEL_B] = 1.0;
+    }
+    const atd_gearbox_params *gb = &d->s.gearbox;
+    double speed = d->s.vehicle.tyre_radius_m * v[ATD_V_W];
+    int n = gb->n_gears;
+    g[DG_UP_SPEED] = d->gear < n ? gb->upshift_speed_m_s[d->gear - 1] - speed : 1.0;
+    g[DG_UP_ENGINE] = d->gear < n ? gb->upshift_min_engine_speed_rad_s - v[ATD_V_P] : 1.0;
+    g[DG_DOWN_SPEED] = d->gear > 1 ? speed - gb->downshift_speed_m_s[d->gear - 2] : 1.0;
+    return 0;
+}
+
+static double dl_next_time_event(void *self, double t)
+{
+    driveline *d = self;
+    const atd_driveline_def *dd = &d->s.driveline;
+    double te = atd_profile_next_break(&dd->throttle_deg, t);
+    te = fmin(te, atd_profile_next_break(&dd->brake_Nm, t));
+    te = fmin(te, atd_profile_next_break(&dd->selector, t));
+    double lock_due = d->t_gear + d->s.lockup.engage_delay_s;
+    if (!d->commanded && dd->lockup_enabled && d->drive &&
+        d->gear >= d->s.gearbox.lockup_min_gear && lock_due > t) {
+        te = fmin(te, lock_due);
+    }
+    if (d->commanded && d->t_command + d->s.lockup.ramp_time_s > t) {
+        te = fmin(te, d->t_command + d->s.lockup.ramp_time_s);
+    }
+    double dwell_end = d->t_gear + d->s.gearbox.min_time_in_gear_s;
+    if (d->s.gearbox.min_time_in_gear_s > 0.0 && dwell_end > t) {
+        te = fmin(te, dwell_end);
+    }
+    return te;
+}
+
+/* Changes the ratio (or engages from neutral) keeping wheel and engine speeds; books the
+ * kinetic-energy jump. The lock-up clutch is released first. */
+static int change_gear(driveline *d, double t, double *v, int gear, int drive)
+{
+    double before = atd_mech_kinetic_energy(&d->mech, v);
+    if (d->mech.lock != ATD_LOCK_OPEN) {
+        d->mech.lock = ATD_LOCK_OPEN;
+        d->mech.active[ATD_CON_LOCK] = 0;
+    }
+    d->commanded = 0;
+    d->gear = gear;
+    d->drive = drive;
+    d->t_gear = t;
+    if (drive) {
+        v[ATD_V_T] = overall_ratio(d, gear) * v[ATD_V_W];
+    }
+    if (apply_gear(d) != 0) {
+        return -1;
+    }
+    d->shift_loss_J += before - atd_mech_kinetic_energy(&d->mech, v);
+    return 1;
+}
+
+/* Gear for vehicle speed `speed` when engaging from neutral: the highest whose upshift
+ * speed has been passed. */
+static int gear_for_speed(const driveline *d, double speed)
+{
+    int g = 1;
+    while (g < d->s.gearbox.n_gears && speed >= d->s.gearbox.upshift_speed_m_s[g - 1]) {
+        g++;
+    }
+    return g;
+}
+
+/* The driveline's own rules, one pass, in the order of model.md section 7: selector, shift
+ * schedule, lock-up command; then (after the converter rules) gearbox power flow, wheel hold
+ * and engine modes. */
+static int dl_input_rules(driveline *d, double t, double *v)
+{
+    int want_drive = atd_profile_eval(&d->s.driveline.selector, t) >= 0.5;
+    double speed = d->s.vehicle.tyre_radius_m * v[ATD_V_W];
+    if (want_drive != d->drive) {
+        return change_gear(d, t, v, want_drive ? gear_for_speed(d, speed) : d->gear, want_drive);
+    }
+    const atd_gearbox_params *gb = &d->s.gearbox;
+    if (d->drive && t - d->t_gear >= gb->min_time_in_gear_s) {
+        if (d->gear < gb->n_gears && speed >= gb->upshift_speed_m_s[d->gear - 1] &&
+            v[ATD_V_P] > gb->upshift_min_engine_speed_rad_s) {
+            return change_gear(d, t, v, d->gear + 1, 1);
+        }
+        if (d->gear > 1 && speed <= gb->downshift_speed_m_s[d->gear - 2]) {
+            return change_gear(d, t, v, d->gear - 1, 1);
+        }
+    }
+    int want_lock = d->s.driveline.lockup_enabled && d->drive &&
+                    d->gear >= gb->lockup_min_gear &&
+                    t >= d->t_gear + d->s.lockup.engage_delay_s;
+    if (want_lock && !d->commanded) {
+        d->commanded = 1;
+        d->t_command = t;
+        return 1;
+    }
+    if (!want_lock && d->commanded) {
+        d->commanded = 0;
+        return 1;
+    }
+    return 0;
+}
+
+static int dl_late_rules(driveline *d, double t, double *v, double *x_eng, int wheel_zero)
+{
+    dl_eval e;
+    dl_evaluate(d, t, v, x_eng, &e);
+    if (d->mech.active[ATD_CON_GEAR]) {
+        double tgb = e.lambda[ATD_CON_GEAR];
+        if ((double)d->power_dir * tgb < 0.0) {
+            d->power_dir = -d->power_dir;
+            return apply_gear(d) != 0 ? -1 : 1;
+        }
+    }
+    if (d->mech.active[ATD_CON_WHEEL]) {
+        double hold = e.lambda[ATD_CON_WHEEL];
+        double hc = hold_capacity(d, t);
+        if (fabs(hold) > hc) {
+            d->wheel_dir = hold < 0.0 ? 1 : -1;
+            d->mech.active[ATD_CON_WHEEL] = 0;
+            return atd_mech_factor(&d->mech) != 0 ? -1 : 1;
+        }
+    } else if ((wheel_zero || (double)d->wheel_dir * v[ATD_V_W] < 0.0) &&
+               (double)d->wheel_dir * e.dv[ATD_V_W] <= 0.0) {
+        v[ATD_V_W] = 0.0;
+        d->mech.active[ATD_CON_WHEEL] = 1;
+        if (atd_mech_factor(&d->mech) != 0) {
+            return -1;
+        }
+        d->event_loss_J += atd_mech_project(&d->mech, v);
+        atd_mech_physical(&d->mech, v, v);
+        return 1;
+    }
+    return atd_engine_update_modes(&d->eng, &d->em, e.throttle_deg, v[ATD_V_P], x_eng);
+}
+
+static void dl_describe(void *self, char *buf, size_t len)
+{
+    driveline *d = self;
+    static const char *const lock_names[] = {"open", "slipping", "locked"};
+    snprintf(buf, len,
+             "%s gear %d (%s), stator %s, flow %s, lock-up %s, vehicle %s, fuel cut %d, "
+             "idle control mode %d",
+             d->drive ? "drive" : "neutral", d->gear, d->power_dir > 0 ? "driving" : "coasting",
+             d->mech.active[ATD_CON_STATOR] ? "held" : "free",
+             d->mech.active[ATD_CON_FLOW] ? "stuck"
+             : d->mech.flow == ATD_FLOW_FORWARD ? "forward" : "reverse",
+             lock_names[d->mech.lock], d->mech.active[ATD_CON_WHEEL] ? "held" : "moving",
+             d->em.fuel_cut, (int)d->em.isc);
+}
+
+static int dl_event_update(void *self, double t, double *x, const int *roots, int *x_changed)
+{
+    driveline *d = self;
+    double v[ATD_V_MAX];
+    atd_mech_physical(&d->mech, x, v);
+    if (t != d->t_last_event) {
+        d->flags.stuck_from = 0;
+        d->t_last_event = t;
+    }
+    atd_cpl_flags_from_roots(&d->mech, roots, &d->flags);
+    int wheel_zero = roots != NULL && roots[DG_WHEEL_A] && !d->mech.active[ATD_CON_WHEEL];
+    dl_solve_ctx sc = {d, x + DX_ENG};
+    for (int iter = 0; iter < 100; iter++) {
+        int c = dl_input_rules(d, t, v);
+        if (c == 0) {
+            double cap = capacity(d, t);
+            c = atd_cpl_rules(&d->tc, &d->mech, t, v, d->commanded, cap,
+                              cap * d->s.lockup.static_factor, &d->flags, dl_solve, &sc,
+                              &d->event_loss_J);
+        }
+        if (c == 0) {
+            c = dl_late_rules(d, t, v, x + DX_ENG, wheel_zero);
+            wheel_zero = 0;
+        }
+        if (c < 0) {
+            return atd_ctx_error(d->ctx, ATD_ERR_MODEL,
+                                 "driveline: singular mode equations at t = %.9g s", t);
+        }
+        if (c == 0) {
+            atd_mech_store(&d->mech, v, x);
+            *x_changed = 1;
+            return ATD_OK;
+        }
+    }
+    char mode[256];
+    dl_describe(d, mode, sizeof mode);
+    return atd_ctx_error(d->ctx, ATD_ERR_EVENTS,
+                         "driveline: mode logic did not settle at t = %.9g s (%s)", t, mode);
+}
+
+static int dl_audit(void *self, double t, const double *x, atd_energy_audit *a)
+{
+    driveline *d = self;
+    (void)t;
+    double v[ATD_V_MAX];
+    atd_mech_physical(&d->mech, x, v);
+    a->input_J = x[DX_E_ENGINE];
+    a->n_terms = 8;
+    a->terms[0] = (atd_audit_term){"kinetic_energy_change_J",
+                                   atd_mech_kinetic_energy(&d->mech, v) - d->kinetic0_J};
+    a->terms[1] = (atd_audit_term){"fluid_loss_J", x[DX_E_FLUID]};
+    a->terms[2] = (atd_audit_term){"slip_loss_J", x[DX_E_SLIP]};
+    a->terms[3] = (atd_audit_term){"gearbox_loss_J", x[DX_E_GEAR]};
+    a->terms[4] = (atd_audit_term){"shift_loss_J", d->shift_loss_J};
+    a->terms[5] = (atd_audit_term){"road_loss_J", x[DX_E_ROAD]};
+    a->terms[6] = (atd_audit_term){"brake_work_J", x[DX_E_BRAKE]};
+    a->terms[7] = (atd_audit_term){"event_loss_J", d->event_loss_J};
+    double sum = 0.0;
+    for (size_t i = 0; i < a->n_terms; i++) {
+        sum += a->terms[i].value_J;
+    }
+    a->residual_J = a->input_J - sum;
+    return 0;
+}
+
+static int dl_outputs_fn(void *self, double t, const double *x, double *y)
+{
+    driveline *d = self;
+    double v[ATD_V_MAX];
+    dl_eval e;
+    atd_mech_physical(&d->mech, x, v);
+    dl_evaluate(d, t, v, x + DX_ENG, &e);
+    double cap = capacity(d, t);
+    double tc_Nm = atd_cpl_clutch_transmitted(&d->mech, e.lambda, cap);
+    double rho = d->tc.p.density_kg_m3;
+    double t_pump = e.fl.tau_p_Nm + rho * d->tc.p.pump_design_const_m2 * e.dv[ATD_V_Q] + tc_Nm;
+    double t_turb = -e.fl.tau_t_Nm - rho * d->tc.p.turbine_design_const_m2 * e.dv[ATD_V_Q] + tc_Nm;
+    double sr = v[ATD_V_P] != 0.0 ? v[ATD_V_T] / v[ATD_V_P] : NAN;
+    double tr = t_pump != 0.0 ? t_turb / t_pump : NAN;
+    double r = d->s.vehicle.tyre_radius_m;
+    atd_energy_audit a;
+    dl_audit(d, t, x, &a);
+    y[DY_TIME] = t;
+    y[DY_THROTTLE] = e.throttle_deg;
+    y[DY_WE] = v[ATD_V_P];
+    y[DY_NE] = v[ATD_V_P] * 30.0 / 3.14159265358979323846;
+    y[DY_TE] = e.eo.torque_Nm;
+    y[DY_PM] = x[DX_ENG + ATD_ENG_X_MANIFOLD_PRESSURE];
+    y[DY_FUEL_RATE] = e.eo.injected_fuel_kg_s;
+    y[DY_FUEL_USED] = x[DX_ENG + ATD_ENG_X_FUEL_USED];
+    y[DY_LAMBDA] = e.eo.lambda;
+    y[DY_FUEL_CUT] = d->em.fuel_cut;
+    y[DY_ISC] = e.eo.isc_valve;
+    y[DY_AIR] = e.eo.port_flow_kg_s;
+    y[DY_POWER] = e.eo.torque_Nm * v[ATD_V_P];
+    y[DY_WT] = v[ATD_V_T];
+    y[DY_WS] = v[ATD_V_S];
+    y[DY_Q] = v[ATD_V_Q];
+    y[DY_TP] = t_pump;
+    y[DY_TT] = t_turb;
+    y[DY_SR] = sr;
+    y[DY_TR] = tr;
+    y[DY_EFF] = sr * tr;
+    y[DY_STATOR_HELD] = d->mech.active[ATD_CON_STATOR];
+    y[DY_FLOW_MODE] = d->mech.active[ATD_CON_FLOW] ? 0.0 : (double)d->mech.flow;
+    y[DY_LOCKUP] = (double)d->mech.lock;
+    y[DY_TC] = tc_Nm;
+    y[DY_GEAR] = d->drive ? d->gear : 0;
+    y[DY_SELECTOR] = d->drive;
+    y[DY_TGB] = d->mech.active[ATD_CON_GEAR] ? e.lambda[ATD_CON_GEAR] : 0.0;
+    y[DY_V] = r * v[ATD_V_W];
+    y[DY_VKMH] = 3.6 * r * v[ATD_V_W];
+    y[DY_ACC] = r * e.dv[ATD_V_W];
+    y[DY_DIST] = x[DX_DIST];
+    y[DY_E_ENG] = a.input_J;
+    for (size_t i = 0; i < 7; i++) {
+        y[DY_E_KIN + i] = a.terms[i].value_J;
+    }
+    y[DY_E_SLIP] += a.terms[7].value_J;
+    y[DY_RESIDUAL] = a.residual_J;
+    return 0;
+}
+
+static const atd_model_ops dl_ops = {
+    .derivatives = dl_derivatives,
+    .event_indicators = dl_indicators,
+    .event_update = dl_event_update,
+    .next_time_event = dl_next_time_event,
+    .outputs = dl_outputs_fn,
+    .energy_audit = dl_audit,
+    .describe_mode = dl_describe,
+};
+
+static int dl_initial_state(void *impl, double *x)
+{
+    driveline *d = impl;
+    memset(x, 0, sizeof(double) * DL_NX);
+    atd_mech *m = &d->mech;
+    for (int k = 0; k < ATD_CON_COUNT; k++) {
+        m->active[k] = 0;
+    }
+    m->lock = ATD_LOCK_OPEN;
+    m->flow = ATD_FLOW_FORWARD;
+    d->commanded = 0;
+    d->gear = 1;
+    d->drive = 1;
+    d->power_dir = 1;
+    d->wheel_dir = 1;
+    d->shift_loss_J = d->event_loss_J = 0.0;
+    d->flags = (atd_cpl_flags){0};
+    d->t_last_event = NAN;
+    d->t_gear = d->s.t_start_s;
+    double w_idle = d->s.engine.idle_speed_rad_s;
+    if (d->s.driveline.start == ATD_DRIVELINE_START_ROLLING_NEUTRAL) {
+        /* Rolling in neutral: the engine idles unloaded, the free turbine turns with the pump
+         * (no circulation: the flow is stuck in the zero-flow band at SR = 1), the stator is
+         * at rest, the vehicle rolls at the given speed. */
+        if (atd_profile_eval(&d->s.driveline.selector, d->s.t_start_s) >= 0.5) {
+            return atd_ctx_error(d->ctx, ATD_ERR_INVALID,
+                                 "driveline: start \"rolling_neutral\" needs the selector in N "
+                                 "at the start time %.6g s", d->s.t_start_s);
+        }
+        int rc = atd_engine_idle_steady(d->ctx, &d->eng, 0.0, x + DX_ENG, &d->em);
+        if (rc != ATD_OK) {
+            return atd_ctx_prefix(d->ctx, "driveline: steady idle in neutral: ");
+        }
+        d->drive = 0;
+        x[ATD_V_P] = x[ATD_V_T] = w_idle;
+        x[ATD_V_W] = d->s.driveline.initial_speed_m_s / d->s.vehicle.tyre_radius_m;
+        m->active[ATD_CON_STATOR] = 1;
+        m->active[ATD_CON_FLOW] = 1;
+        m->active[ATD_CON_WHEEL] = x[ATD_V_W] == 0.0;
+    } else {
+        /* Steady idle in Drive: vehicle held, turbine at rest through the gear, stator held,
+         * the converter at stall at the idle speed; the engine delivers the stall pump
+         * torque. */
+        atd_tc_steady_point pt;
+        int rc = atd_tc_steady(&d->tc, w_idle, 0.0, &pt);
+        if (rc != ATD_OK) {
+            return atd_ctx_error(d->ctx, ATD_ERR_NO_STEADY_STATE,
+                                 "driveline: no converter stall state at the idle speed %.6g rpm",
+                                 w_idle * 30.0 / 3.14159265358979323846);
+        }
+        rc = atd_engine_idle_steady(d->ctx, &d->eng, pt.pump_torque_Nm, x + DX_ENG, &d->em);
+        if (rc != ATD_OK) {
+            return atd_ctx_prefix(d->ctx, "driveline: steady idle in Drive: ");
+        }
+        x[ATD_V_P] = w_idle;
+        x[ATD_V_Q] = pt.flow_m3_s;
+        m->active[ATD_CON_STATOR] = 1;
+        m->active[ATD_CON_WHEEL] = 1;
+    }
+    if (apply_gear(d) != 0) {
+        return atd_ctx_error(d->ctx, ATD_ERR_MODEL, "driveline: singular initial equations");
+    }
+    double v[ATD_V_MAX];
+    atd_mech_physical(m, x, v);
+    d->kinetic0_J = atd_mech_kinetic_energy(m, v);
+    return ATD_OK;
+}
+
+static void dl_destroy(void *impl)
+{
+    driveline *d = impl;
+    if (d) {
+        atd_profile_free(&d->s.driveline.throttle_deg);
+        atd_profile_free(&d->s.driveline.brake_Nm);
+        atd_profile_free(&d->s.driveline.selector);
+        free(d);
+    }
+}
+
+const atd_var *atd_driveline_outputs(size_t *ny)
+{
+    *ny = DL_NY;
+    return dl_outputs;
+}
+
+int atd_driveline_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a)
+{
+    driveline *d = calloc(1, sizeof *d);
+    if (d == NULL) {
+        return atd_ctx_error(ctx, ATD_ERR_NOMEM, "driveline: out of memory");
+    }
+    d->ctx = ctx;
+    d->s = *s;
+    d->s.rig = (atd_rig_def){0};
+    d->s.driveline.throttle_deg = d->s.driveline.brake_Nm = d->s.driveline.selector =
+        (atd_profile){0};
+    int rc = atd_profile_copy(&d->s.driveline.throttle_deg, &s->driveline.throttle_deg);
+    if (rc == ATD_OK) {
+        rc = atd_profile_copy(&d->s.driveline.brake_Nm, &s->driveline.brake_Nm);
+    }
+    if (rc == ATD_OK) {
+        rc = atd_profile_copy(&d->s.driveline.selector, &s->driveline.selector);
+    }
+    if (rc == ATD_OK) {
+        rc = atd_tc_init(ctx, &d->tc, &s->converter);
+    }
+    if (rc == ATD_OK) {
+        rc = atd_engine_init(ctx, &d->eng, &s->engine);
+    }
+    if (rc == ATD_OK) {
+        rc = atd_lockup_params_validate(ctx, &s->lockup);
+    }
+    if (rc == ATD_OK) {
+        rc = atd_gearbox_params_validate(ctx, &s->gearbox);
+    }
+    if (rc == ATD_OK) {
+        rc = atd_vehicle_params_validate(ctx, &s->vehicle);
+    }
+    if (rc != ATD_OK) {
+        dl_destroy(d);
+        return rc;
+    }
+    const atd_vehicle_params *vp = &s->vehicle;
+    double wheel_inertia = vp->mass_kg * vp->tyre_radius_m * vp->tyre_radius_m +
+                           vp->wheel_inertia_kg_m2;
+    atd_mech_init(&d->mech, &d->tc, s->engine.crank_inertia_kg_m2, 5, wheel_inertia);
+    /* Nominal magnitudes for the absolute tolerances. */
+    const double nominal[DL_NX] = {
+        100.0, 100.0, 100.0, 0.05, 50.0, 100.0,   /* speeds, flow, wheel, distance */
+        5.0e4, 1.0e-4, 1.0e-3, 1.0, 1.0e-2,       /* engine: p_m, film, lag, u_i, fuel */
+        1.0e5, 1.0e5, 1.0e5, 1.0e5, 1.0e5, 1.0e5  /* energies */
+    };
+    memcpy(d->x_nominal, nominal, sizeof nominal);
+    a->impl = d;
+    a->destroy = dl_destroy;
+    a->initial_state = dl_initial_state;
+    a->model = (atd_model){.self = d, .ops = &dl_ops, .nx = DL_NX, .ng = DL_NG, .ny = DL_NY,
+                           .state_names = dl_state_names, .x_nominal = d->x_nominal,
+                           .outputs = dl_outputs, .ctx = ctx};
+    return ATD_OK;
+}

@@ -1,0 +1,86 @@
+/* The mechanical core shared by the rig and the driveline assemblies (internal header).
+ *
+ * Coordinates v = [w_p, w_t, w_s, Q] (rig) or [w_p, w_t, w_s, Q, w_w] (driveline), with a
+ * constant mass matrix M (the converter's 4x4 matrix, extra inertia on the pump shaft, the
+ * vehicle reflected to the wheel). Every closed clutch, held element or engaged gear is a
+ * velocity constraint g_k . v = 0 with a reaction lambda_k entering the equations through a
+ * column b_k:
+ *
+ *     M dv/dt = F + sum_k b_k lambda_k,      g_k . dv/dt = 0  for every active k.
+ *
+ * The small bordered (KKT) system is factored once per mode (at events) and solved in every
+ * right-hand side (model.md section 5). For every constraint but the gear, b_k = g_k; the gear
+ * reaction reaches the wheel scaled by the power-flow efficiency, so the system is not
+ * symmetric and is factored by LU with partial pivoting.
+ *
+ * Constrained coordinates are dependent: the state vector keeps an entry for them, frozen
+ * (zero derivative), and their physical value is derived from the mode: a held stator is
+ * exactly 0, a locked turbine is exactly the pump speed, a turbine in gear is exactly G*w_w.
+ * That makes "speed ratio exactly 1 while locked" hold to the bit. */
+#ifndef ATD_MECH_H
+#define ATD_MECH_H
+
+#include "atdrive/converter.h"
+
+enum { ATD_V_P = 0, ATD_V_T = 1, ATD_V_S = 2, ATD_V_Q = 3, ATD_V_W = 4, ATD_V_MAX = 5 };
+
+/* Constraint kinds, in a fixed order. */
+typedef enum atd_con {
+    ATD_CON_STATOR = 0,  /* one-way clutch holds the stator: w_s = 0 */
+    ATD_CON_FLOW = 1,    /* torus flow stuck: Q = 0 */
+    ATD_CON_LOCK = 2,    /* lock-up clutch locked: w_p - w_t = 0 */
+    ATD_CON_TURBINE = 3, /* rig dynamometer holds the turbine: w_t = 0 */
+    ATD_CON_GEAR = 4,    /* gear engaged: w_t - G w_w = 0 */
+    ATD_CON_WHEEL = 5,   /* vehicle held at standstill: w_w = 0 */
+    ATD_CON_COUNT = 6
+} atd_con;
+
+/* Lock-up clutch mode. */
+typedef enum atd_lock_mode {
+    ATD_LOCK_OPEN = 0,     /* no torque */
+    ATD_LOCK_SLIPPING = 1, /* kinetic torque T_cap*dir */
+    ATD_LOCK_LOCKED = 2    /* w_p = w_t, torque is the constraint reaction */
+} atd_lock_mode;
+
+#define ATD_KKT_MAX (ATD_V_MAX + ATD_CON_COUNT)
+
+typedef struct atd_mech {
+    int n;                          /* coordinates: 4 or 5 */
+    double mass[ATD_V_MAX][ATD_V_MAX];
+    /* Modes. */
+    int active[ATD_CON_COUNT];      /* 1 when the constraint is active */
+    atd_flow_mode flow;             /* direction when the flow is not stuck */
+    atd_lock_mode lock;
+    int lock_dir;                   /* slip direction sign(w_p - w_t) while SLIPPING */
+    double gear_ratio;              /* overall ratio G = GR_i * FD while in gear */
+    double gear_eff;                /* eta (driving) or 1/eta (coasting) while in gear */
+    /* Factorisation of the bordered system for the current modes. */
+    int nk;                         /* n + number of active constraints */
+    int con_of_row[ATD_CON_COUNT];  /* constraint kind of bordered row n + j */
+    double lu[ATD_KKT_MAX][ATD_KKT_MAX];
+    int piv[ATD_KKT_MAX];
+} atd_mech;
+
+/* Sets up M from the converter, an extra inertia on the pump shaft and (n == 5) the wheel
+ * inertia (vehicle mass reflected). All modes cleared; call atd_mech_factor afterwards. */
+void atd_mech_init(atd_mech *m, const atd_tc *tc, double extra_pump_inertia_kg_m2, int n,
+                   double wheel_inertia_kg_m2);
+/* Factors the bordered system of the current modes. Returns 0, or -1 if it is singular. */
+int atd_mech_factor(atd_mech *m);
+/* Physical coordinates v from the state entries x[0..n-1] (dependent ones derived). */
+void atd_mech_physical(const atd_mech *m, const double *x, double *v);
+/* Writes the physical values of all coordinates back into x (before a mode change, so that
+ * a coordinate that becomes free starts from its true value, and frozen ones stay exact). */
+void atd_mech_store(const atd_mech *m, const double *v, double *x);
+/* Solves M dv = F + B lambda, G dv = 0. dv[n]; lambda[ATD_CON_COUNT] (0 for inactive). */
+void atd_mech_solve(const atd_mech *m, const double *F, double *dv, double *lambda);
+/* Kinetic energy 1/2 v^T M v [J]. */
+double atd_mech_kinetic_energy(const atd_mech *m, const double *v);
+/* 1 when coordinate i is dependent (frozen in the state) in the current modes. */
+int atd_mech_dependent(const atd_mech *m, int i);
+/* Projects v onto the active constraints preserving the generalized momentum of the free
+ * motion (a plastic impact: M (v+ - v) = G^T mu, G v+ = 0). Returns the kinetic energy lost
+ * [J], >= 0. Uses the current factorisation (gear efficiency treated as 1). */
+double atd_mech_project(const atd_mech *m, double *v);
+
+#endif

@@ -1,0 +1,456 @@
+/* Converter dynamometer rig (paper Fig. 3): a torque source on the pump shaft, an absorbing
+ * dynamometer on the turbine shaft, the converter (model.md section 1) and the lock-up clutch
+ * (section 2) between them.
+ *
+ * States x = [w_p, w_t, w_s, Q, E_in, E_dyno, E_fluid, E_slip]:
+ *   M d[w_p w_t w_s Q]/dt = F + B lambda   (bordered mechanics, mech.h)
+ *   F = [T_src(t) - tau_p - T_c,  T_dyno - tau_t + T_c,  -tau_s,  H - Delta p_L]
+ *   dE_in/dt = T_src*w_p         work of the pump-side source
+ *   dE_dyno/dt = -T_dyno*w_t     work absorbed by the dynamometer
+ *   dE_fluid/dt = Q*Delta p_L    converter fluid loss
+ *   dE_slip/dt = T_c*(w_p - w_t) lock-up clutch slip loss
+ * Energy audit: E_in = Delta(1/2 v^T M v) + E_fluid + E_slip + E_dyno + event losses.
+ *
+ * The dynamometer applies the load torque L <= 0 while the turbine turns forward (-L while
+ * it turns backward: it absorbs). With turbine_brake it holds the turbine at standstill: the
+ * hold is a constraint whose reaction must stay within [L, -L]; beyond, the turbine breaks
+ * away; it is held again when it comes back to 0. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "atdrive/status.h"
+#include "model/assembly_internal.h"
+#include "model/coupling.h"
+
+enum { RX_E_IN = 4, RX_E_DYNO = 5, RX_E_FLUID = 6, RX_E_SLIP = 7, RIG_NX = 8 };
+enum { RG_BRAKE_A = ATD_CPL_NG, RG_BRAKE_B, RG_TRIGGER, RIG_NG };
+
+enum {
+    RY_TIME, RY_WP, RY_WT, RY_WS, RY_Q, RY_TP, RY_TT, RY_TS, RY_TC, RY_SR, RY_TR, RY_EFF,
+    RY_SHAFT_EFF, RY_STATOR_HELD, RY_FLOW_MODE, RY_LOCKUP_STATE, RY_SRC, RY_DYNO, RY_CAP,
+    RY_TURBINE_HELD, RY_E_IN, RY_E_KIN, RY_E_FLUID, RY_E_SLIP, RY_E_DYNO, RY_RESIDUAL, RIG_NY
+};
+
+static const atd_var rig_outputs[RIG_NY] = {
+    {"time_s", "s", "simulation time"},
+    {"pump_speed_rad_s", "rad/s", "pump speed w_p"},
+    {"turbine_speed_rad_s", "rad/s", "turbine speed w_t"},
+    {"stator_speed_rad_s", "rad/s", "stator speed w_s"},
+    {"flow_m3_s", "m3/s", "torus flow Q (> 0 forward)"},
+    {"pump_torque_Nm", "N m", "converter torque on the pump side tau_p + rho S_p dQ/dt + T_c"},
+    {"turbine_torque_Nm", "N m", "converter torque delivered to the turbine -tau_t - rho S_t dQ/dt + T_c"},
+    {"stator_torque_Nm", "N m", "stator holding torque of the one-way clutch"},
+    {"lockup_torque_Nm", "N m", "lock-up clutch torque from pump to turbine"},
+    {"speed_ratio", "-", "SR = w_t/w_p"},
+    {"torque_ratio", "-", "TR = turbine torque / pump torque (converter internal)"},
+    {"efficiency", "-", "SR*TR (converter internal)"},
+    {"shaft_efficiency", "-", "-T_dyno*w_t/(T_src*w_p) from the rig torques"},
+    {"stator_held", "-", "1 held by the one-way clutch, 0 free"},
+    {"flow_mode", "-", "1 forward, 0 stuck, -1 reverse"},
+    {"lockup_state", "-", "0 open, 1 slipping, 2 locked"},
+    {"source_torque_Nm", "N m", "pump-side dynamometer torque T_src"},
+    {"dyno_torque_Nm", "N m", "turbine-side dynamometer torque T_dyno (reaction when held)"},
+    {"lockup_capacity_Nm", "N m", "lock-up clutch kinetic capacity"},
+    {"turbine_held", "-", "1 while the dynamometer holds the turbine"},
+    {"input_work_J", "J", "work of the pump-side source since the start"},
+    {"kinetic_energy_change_J", "J", "change of kinetic energy of rotors and torus fluid"},
+    {"fluid_loss_J", "J", "converter fluid loss"},
+    {"slip_loss_J", "J", "lock-up clutch slip loss (incl. engagement)"},
+    {"dyno_work_J", "J", "work absorbed by the turbine-side dynamometer"},
+    {"energy_residual_J", "J", "input work minus all terms"},
+};
+
+static const char *const rig_state_names[RIG_NX] = {
+    "pump_speed_rad_s", "turbine_speed_rad_s", "stator_speed_rad_s", "flow_m3_s",
+    "input_work_J", "dyno_work_J", "fluid_loss_J", "slip_loss_J"};
+
+typedef struct rig {
+    atd_ctx *ctx;
+    atd_scenario s; /* copy; profiles deep-copied */
+    atd_tc tc;
+    atd_mech mech;
+    double x_nominal[RIG_NX];
+    /* Discrete state. */
+    int turbine_dir;       /* +1 / -1 direction while turning */
+    int commanded;         /* lock-up clutch commanded */
+    double t_command;      /* when it was commanded [s] */
+    double event_loss_J;   /* kinetic energy lost in velocity projections at events */
+    double kinetic0_J;     /* kinetic energy at the start */
+    double t_last_event;   /* for the per-instant flags */
+    atd_cpl_flags flags;
+} rig;
+
+static double rig_capacity(const rig *r, double t)
+{
+    return r->commanded ? atd_lockup_capacity(&r->s.lockup, t - r->t_command) : 0.0;
+}
+
+/* Dynamometer torque on the turbine while turning. */
+static double dyno_torque(const rig *r)
+{
+    if (r->mech.active[ATD_CON_TURBINE]) {
+        return 0.0; /* the reaction carries it */
+    }
+    double load = r->s.rig.turbine_load_Nm;
+    return r->s.rig.turbine_brake ? load * (double)r->turbine_dir : load;
+}
+
+static void rig_forces(const rig *r, double t, const double *v, double *F, atd_tc_fluid *fl)
+{
+    double cap = rig_capacity(r, t);
+    atd_cpl_forces(&r->tc, &r->mech, v, atd_cpl_clutch_torque(&r->mech, cap), F, fl);
+    F[ATD_V_P] += atd_profile_eval(&r->s.rig.pump_torque_Nm, t);
+    F[ATD_V_T] += dyno_torque(r);
+}
+
+static int rig_solve(void *self, double t, const double *v, double *dv, double *lambda)
+{
+    rig *r = self;
+    double F[ATD_V_MAX];
+    rig_forces(r, t, v, F, NULL);
+    atd_mech_solve(&r->mech, F, dv, lambda);
+    return 0;
+}
+
+static int rig_derivatives(void *self, double t, const double *x, double *dxdt)
+{
+    rig *r = self;
+    double v[ATD_V_MAX], F[ATD_V_MAX], dv[ATD_V_MAX], lambda[ATD_CON_COUNT];
+    atd_tc_fluid fl;
+    atd_mech_physical(&r->mech, x, v);
+    rig_forces(r, t, v, F, &fl);
+    atd_mech_solve(&r->mech, F, dv, lambda);
+    for (int i = 0; i < 4; i++) {
+        dxdt[i] = atd_mech_dependent(&r->mech, i) ? 0.0 : dv[i];
+    }
+    double src = atd_profile_eval(&r->s.rig.pump_torque_Nm, t);
+    double cap = rig_capacity(r, t);
+    dxdt[RX_E_IN] = src * v[ATD_V_P];
+    dxdt[RX_E_DYNO] = -dyno_torque(r) * v[ATD_V_T];
+    dxdt[RX_E_FLUID] = fl.loss_power_W;
+    dxdt[RX_E_SLIP] = atd_cpl_clutch_torque(&r->mech, cap) * (v[ATD_V_P] - v[ATD_V_T]);
+    return 0;
+}
+
+static int rig_indicators(void *self, double t, const double *x, double *g)
+{
+    rig *r = self;
+    double v[ATD_V_MAX], dv[ATD_V_MAX], lambda[ATD_CON_COUNT];
+    atd_mech_physical(&r->mech, x, v);
+    rig_solve(r, t, v, dv, lambda);
+    double cap = rig_capacity(r, t);
+    atd_cpl_indicators(&r->tc, &r->mech, v, lambda, cap * r->s.lockup.static_factor, g);
+    double load = r->s.rig.turbine_load_Nm;
+    if (!r->s.rig.turbine_brake) {
+        g[RG_BRAKE_A] = g[RG_BRAKE_B] = 1.0;
+    } else if (r->mech.active[ATD_CON_TURBINE]) {
+        /* Held while the reaction stays within the dynamometer's capacity [L, -L]. */
+        g[RG_BRAKE_A] = lambda[ATD_CON_TURBINE] - load;
+        g[RG_BRAKE_B] = -load - lambda[ATD_CON_TURBINE];
+    } else {
+        g[RG_BRAKE_A] = (double)r->turbine_dir * v[ATD_V_T];
+        g[RG_BRAKE_B] = 1.0;
+    }
+    if (r->s.rig.lockup_trigger == ATD_LOCKUP_AT_SPEED_RATIO && !r->commanded) {
+        g[RG_TRIGGER] = r->s.rig.lockup_speed_ratio * v[ATD_V_P] - v[ATD_V_T];
+    } else {
+        g[RG_TRIGGER] = 1.0;
+    }
+    return 0;
+}
+
+static double rig_next_time_event(void *self, double t)
+{
+    rig *r = self;
+    double te = atd_profile_next_break(&r->s.rig.pump_torque_Nm, t);
+    if (r->s.rig.lockup_trigger == ATD_LOCKUP_AT_TIME && !r->commanded &&
+        r->s.rig.lockup_time_s > t) {
+        te = fmin(te, r->s.rig.lockup_time_s);
+    }
+    if (r->commanded) {
+        double ramp_end = r->t_command + r->s.lockup.ramp_time_s;
+        if (ramp_end > t) {
+            te = fmin(te, ramp_end);
+        }
+    }
+    return te;
+}
+
+/* The rig's own rules (turbine dynamometer, lock-up command), one pass. */
+static int rig_own_rules(rig *r, double t, double *v, int brake_zero)
+{
+    double dv[ATD_V_MAX], lambda[ATD_CON_COUNT];
+    rig_solve(r, t, v, dv, lambda);
+    /* Lock-up command. */
+    if (!r->commanded) {
+        int due = 0;
+        if (r->s.rig.lockup_trigger == ATD_LOCKUP_AT_TIME) {
+            due = t >= r->s.rig.lockup_time_s;
+        } else if (r->s.rig.lockup_trigger == ATD_LOCKUP_AT_SPEED_RATIO) {
+            due = v[ATD_V_P] > 0.0 && v[ATD_V_T] >= r->s.rig.lockup_speed_ratio * v[ATD_V_P];
+        }
+        if (due) {
+            r->commanded = 1;
+            r->t_command = t;
+            return 1;
+        }
+    }
+    if (!r->s.rig.turbine_brake) {
+        return 0;
+    }
+    double load = r->s.rig.turbine_load_Nm;
+    if (r->mech.active[ATD_CON_TURBINE]) {
+        double hold = lambda[ATD_CON_TURBINE];
+        if (hold < load || hold > -load) {
+            r->turbine_dir = hold < load ? 1 : -1;
+            r->mech.active[ATD_CON_TURBINE] = 0;
+            return atd_mech_factor(&r->mech) != 0 ? -1 : 1;
+        }
+    } else if ((brake_zero || (double)r->turbine_dir * v[ATD_V_T] < 0.0) &&
+               (double)r->turbine_dir * dv[ATD_V_T] <= 0.0) {
+        v[ATD_V_T] = 0.0;
+        r->mech.active[ATD_CON_TURBINE] = 1;
+        if (atd_mech_factor(&r->mech) != 0) {
+            return -1;
+        }
+        r->event_loss_J += atd_mech_project(&r->mech, v);
+        return 1;
+    }
+    return 0;
+}
+
+static void rig_describe(void *self, char *buf, size_t len)
+{
+    rig *r = self;
+    static const char *const lock_names[] = {"open", "slipping", "locked"};
+    snprintf(buf, len, "stator %s, flow %s, turbine %s, lock-up %s%s",
+             r->mech.active[ATD_CON_STATOR] ? "held" : "free",
+             r->mech.active[ATD_CON_FLOW] ? "stuck"
+             : r->mech.flow == ATD_FLOW_FORWARD ? "forward" : "reverse",
+             r->mech.active[ATD_CON_TURBINE] ? "held" : "turning", lock_names[r->mech.lock],
+             r->commanded ? " (commanded)" : "");
+}
+
+static int rig_event_update(void *self, double t, double *x, const int *roots, int *x_changed)
+{
+    rig *r = self;
+    double v[ATD_V_MAX];
+    atd_mech_physical(&r->mech, x, v);
+    if (t != r->t_last_event) {
+        r->flags.stuck_from = 0;
+        r->t_last_event = t;
+    }
+    atd_cpl_flags_from_roots(&r->mech, roots, &r->flags);
+    int brake_zero = roots != NULL && roots[RG_BRAKE_A] && !r->mech.active[ATD_CON_TURBINE];
+    for (int iter = 0; iter < 64; iter++) {
+        double cap = rig_capacity(r, t);
+        int c = atd_cpl_rules(&r->tc, &r->mech, t, v, r->commanded, cap,
+                              cap * r->s.lockup.static_factor, &r->flags, rig_solve, r,
+                              &r->event_loss_J);
+        if (c == 0) {
+            c = rig_own_rules(r, t, v, brake_zero);
+            brake_zero = 0;
+        }
+        if (c < 0) {
+            return atd_ctx_error(r->ctx, ATD_ERR_MODEL,
+                                 "rig: singular mode equations at t = %.9g s", t);
+        }
+        if (c == 0) {
+            atd_mech_store(&r->mech, v, x);
+            *x_changed = 1;
+            return ATD_OK;
+        }
+    }
+    return atd_ctx_error(r->ctx, ATD_ERR_EVENTS,
+                         "rig: mode logic did not settle at t = %.9g s (chattering)", t);
+}
+
+static int rig_audit(void *self, double t, const double *x, atd_energy_audit *a)
+{
+    rig *r = self;
+    (void)t;
+    double v[ATD_V_MAX];
+    atd_mech_physical(&r->mech, x, v);
+    double dke = atd_mech_kinetic_energy(&r->mech, v) - r->kinetic0_J;
+    a->input_J = x[RX_E_IN];
+    a->n_terms = 5;
+    a->terms[0] = (atd_audit_term){"kinetic_energy_change_J", dke};
+    a->terms[1] = (atd_audit_term){"fluid_loss_J", x[RX_E_FLUID]};
+    a->terms[2] = (atd_audit_term){"slip_loss_J", x[RX_E_SLIP]};
+    a->terms[3] = (atd_audit_term){"dyno_work_J", x[RX_E_DYNO]};
+    a->terms[4] = (atd_audit_term){"event_loss_J", r->event_loss_J};
+    double sum = 0.0;
+    for (size_t i = 0; i < a->n_terms; i++) {
+        sum += a->terms[i].value_J;
+    }
+    a->residual_J = a->input_J - sum;
+    return 0;
+}
+
+static int rig_outputs_fn(void *self, double t, const double *x, double *y)
+{
+    rig *r = self;
+    double v[ATD_V_MAX], F[ATD_V_MAX], dv[ATD_V_MAX], lambda[ATD_CON_COUNT];
+    atd_tc_fluid fl;
+    atd_mech_physical(&r->mech, x, v);
+    rig_forces(r, t, v, F, &fl);
+    atd_mech_solve(&r->mech, F, dv, lambda);
+    double cap = rig_capacity(r, t);
+    double tc_Nm = atd_cpl_clutch_transmitted(&r->mech, lambda, cap);
+    double rho = r->tc.p.density_kg_m3;
+    double t_pump = fl.tau_p_Nm + rho * r->tc.p.pump_design_const_m2 * dv[ATD_V_Q] + tc_Nm;
+    double t_turb = -fl.tau_t_Nm - rho * r->tc.p.turbine_design_const_m2 * dv[ATD_V_Q] + tc_Nm;
+    double src = atd_profile_eval(&r->s.rig.pump_torque_Nm, t);
+    double dyno = r->mech.active[ATD_CON_TURBINE] ? lambda[ATD_CON_TURBINE] : dyno_torque(r);
+    double sr = v[ATD_V_P] != 0.0 ? v[ATD_V_T] / v[ATD_V_P] : NAN;
+    double tr = t_pump != 0.0 ? t_turb / t_pump : NAN;
+    double in_power = src * v[ATD_V_P];
+    atd_energy_audit a;
+    rig_audit(r, t, x, &a);
+    y[RY_TIME] = t;
+    y[RY_WP] = v[ATD_V_P];
+    y[RY_WT] = v[ATD_V_T];
+    y[RY_WS] = v[ATD_V_S];
+    y[RY_Q] = v[ATD_V_Q];
+    y[RY_TP] = t_pump;
+    y[RY_TT] = t_turb;
+    y[RY_TS] = r->mech.active[ATD_CON_STATOR] ? lambda[ATD_CON_STATOR] : 0.0;
+    y[RY_TC] = tc_Nm;
+    y[RY_SR] = sr;
+    y[RY_TR] = tr;
+    y[RY_EFF] = sr * tr;
+    y[RY_SHAFT_EFF] = in_power != 0.0 ? -dyno * v[ATD_V_T] / in_power : NAN;
+    y[RY_STATOR_HELD] = r->mech.active[ATD_CON_STATOR];
+    y[RY_FLOW_MODE] = r->mech.active[ATD_CON_FLOW] ? 0.0 : (double)r->mech.flow;
+    y[RY_LOCKUP_STATE] = (double)r->mech.lock;
+    y[RY_SRC] = src;
+    y[RY_DYNO] = dyno;
+    y[RY_CAP] = cap;
+    y[RY_TURBINE_HELD] = r->mech.active[ATD_CON_TURBINE];
+    y[RY_E_IN] = a.input_J;
+    y[RY_E_KIN] = a.terms[0].value_J;
+    y[RY_E_FLUID] = a.terms[1].value_J;
+    y[RY_E_SLIP] = a.terms[2].value_J + a.terms[4].value_J;
+    y[RY_E_DYNO] = a.terms[3].value_J;
+    y[RY_RESIDUAL] = a.residual_J;
+    return 0;
+}
+
+static const atd_model_ops rig_ops = {
+    .derivatives = rig_derivatives,
+    .event_indicators = rig_indicators,
+    .event_update = rig_event_update,
+    .next_time_event = rig_next_time_event,
+    .outputs = rig_outputs_fn,
+    .energy_audit = rig_audit,
+    .describe_mode = rig_describe,
+};
+
+static int rig_initial_state(void *impl, double *x)
+{
+    rig *r = impl;
+    memset(x, 0, sizeof(double) * RIG_NX);
+    atd_mech *m = &r->mech;
+    for (int k = 0; k < ATD_CON_COUNT; k++) {
+        m->active[k] = 0;
+    }
+    m->lock = ATD_LOCK_OPEN;
+    m->flow = ATD_FLOW_FORWARD;
+    r->commanded = 0;
+    r->turbine_dir = 1;
+    r->event_loss_J = 0.0;
+    r->flags = (atd_cpl_flags){0};
+    r->t_last_event = NAN;
+    double t0 = r->s.t_start_s;
+    if (r->s.rig.start == ATD_RIG_START_STALL) {
+        double tp = atd_profile_eval(&r->s.rig.pump_torque_Nm, t0);
+        double wp, q;
+        int rc = atd_tc_stall_state(&r->tc, tp, &wp, &q);
+        if (rc != ATD_OK) {
+            return atd_ctx_error(r->ctx, rc,
+                                 "rig: no steady stall state at pump torque %.6g N m (the start "
+                                 "\"stall\" needs a positive pump torque)", tp);
+        }
+        x[ATD_V_P] = wp;
+        x[ATD_V_Q] = q;
+        m->active[ATD_CON_STATOR] = 1;
+        m->active[ATD_CON_TURBINE] = r->s.rig.turbine_brake;
+    } else {
+        x[ATD_V_P] = r->s.rig.initial_pump_speed_rad_s;
+        x[ATD_V_T] = r->s.rig.initial_turbine_speed_rad_s;
+        x[ATD_V_Q] = r->s.rig.initial_flow_m3_s;
+        m->active[ATD_CON_STATOR] = 1;
+        if (x[ATD_V_Q] < 0.0) {
+            m->flow = ATD_FLOW_REVERSE;
+        } else if (x[ATD_V_Q] == 0.0) {
+            m->active[ATD_CON_FLOW] = 1;
+        }
+        if (r->s.rig.turbine_brake && x[ATD_V_T] == 0.0) {
+            m->active[ATD_CON_TURBINE] = 1;
+        }
+    }
+    if (atd_mech_factor(m) != 0) {
+        return atd_ctx_error(r->ctx, ATD_ERR_MODEL, "rig: singular initial mode equations");
+    }
+    double v[ATD_V_MAX];
+    atd_mech_physical(m, x, v);
+    r->kinetic0_J = atd_mech_kinetic_energy(m, v);
+    return ATD_OK;
+}
+
+static void rig_destroy(void *impl)
+{
+    rig *r = impl;
+    if (r) {
+        atd_profile_free(&r->s.rig.pump_torque_Nm);
+        free(r);
+    }
+}
+
+const atd_var *atd_rig_outputs(size_t *ny)
+{
+    *ny = RIG_NY;
+    return rig_outputs;
+}
+
+int atd_rig_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a)
+{
+    rig *r = calloc(1, sizeof *r);
+    if (r == NULL) {
+        return atd_ctx_error(ctx, ATD_ERR_NOMEM, "rig: out of memory");
+    }
+    r->ctx = ctx;
+    r->s = *s;
+    r->s.rig.pump_torque_Nm = (atd_profile){0};
+    r->s.driveline = (atd_driveline_def){0};
+    int rc = atd_profile_copy(&r->s.rig.pump_torque_Nm, &s->rig.pump_torque_Nm);
+    if (rc == ATD_OK) {
+        rc = atd_tc_init(ctx, &r->tc, &s->converter);
+    }
+    if (rc == ATD_OK) {
+        rc = atd_lockup_params_validate(ctx, &s->lockup);
+    }
+    if (rc == ATD_OK && !(s->rig.turbine_load_Nm <= 0.0 && isfinite(s->rig.turbine_load_Nm))) {
+        rc = atd_ctx_error(ctx, ATD_ERR_RANGE,
+                           "rig.turbine_load_Nm = %g: must be <= 0 (a load on the turbine)",
+                           s->rig.turbine_load_Nm);
+    }
+    if (rc != ATD_OK) {
+        rig_destroy(r);
+        return rc;
+    }
+    atd_mech_init(&r->mech, &r->tc, 0.0, 4, 0.0);
+    /* Nominal magnitudes for the absolute tolerances: speeds ~100 rad/s, flow ~0.05 m^3/s,
+     * energies ~1e4 J. */
+    const double nominal[RIG_NX] = {100.0, 100.0, 100.0, 0.05, 1.0e4, 1.0e4, 1.0e4, 1.0e4};
+    memcpy(r->x_nominal, nominal, sizeof nominal);
+    a->impl = r;
+    a->destroy = rig_destroy;
+    a->initial_state = rig_initial_state;
+    a->model = (atd_model){.self = r, .ops = &rig_ops, .nx = RIG_NX, .ng = RIG_NG,
+                           .ny = RIG_NY, .state_names = rig_state_names,
+                           .x_nominal = r->x_nominal, .outputs = rig_outputs, .ctx = ctx};
+    return ATD_OK;
+}

@@ -1,0 +1,106 @@
+/* Collecting a run's output rows in memory for assertions (test helper). */
+#ifndef ATD_TEST_ROWS_H
+#define ATD_TEST_ROWS_H
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "atdrive/assembly.h"
+#include "atdrive/scenario.h"
+
+typedef struct rows {
+    size_t n, cap, ny;
+    double *y;
+    int *kind;
+    atd_scenario_kind skind;
+} rows;
+
+static int rows_collect(void *user, double t, const double *y, size_t ny, atd_row_kind kind)
+{
+    rows *r = user;
+    (void)t;
+    if (r->n == r->cap) {
+        size_t cap = r->cap ? 2 * r->cap : 1024;
+        double *ny_ = realloc(r->y, cap * ny * sizeof(double));
+        int *nk = realloc(r->kind, cap * sizeof(int));
+        if (ny_ == NULL || nk == NULL) {
+            free(ny_ ? ny_ : r->y);
+            free(nk ? nk : r->kind);
+            r->y = NULL;
+            r->kind = NULL;
+            return -1;
+        }
+        r->y = ny_;
+        r->kind = nk;
+        r->cap = cap;
+    }
+    memcpy(r->y + r->n * ny, y, ny * sizeof(double));
+    r->kind[r->n] = (int)kind;
+    r->ny = ny;
+    r->n++;
+    return 0;
+}
+
+static void rows_free(rows *r)
+{
+    free(r->y);
+    free(r->kind);
+    memset(r, 0, sizeof *r);
+}
+
+static int rows_col(const rows *r, const char *name)
+{
+    size_t ny;
+    const atd_var *v = atd_scenario_outputs(r->skind, &ny);
+    for (size_t i = 0; i < ny; i++) {
+        if (strcmp(v[i].name, name) == 0) {
+            return (int)i;
+        }
+    }
+    fprintf(stderr, "no column %s\n", name);
+    exit(1);
+}
+
+static double rows_at(const rows *r, size_t i, const char *name)
+{
+    return r->y[i * r->ny + (size_t)rows_col(r, name)];
+}
+
+/* Index of the first POST_EVENT row at which `name` changes from `from` to `to`, or r->n. */
+static size_t rows_event(const rows *r, const char *name, double from, double to, size_t start)
+{
+    for (size_t i = start > 0 ? start : 1; i < r->n; i++) {
+        if (r->kind[i] == ATD_ROW_POST_EVENT && rows_at(r, i - 1, name) == from &&
+            rows_at(r, i, name) == to) {
+            return i;
+        }
+    }
+    return r->n;
+}
+
+/* Last row with time <= t. */
+static size_t rows_at_time(const rows *r, double t)
+{
+    size_t k = 0;
+    for (size_t i = 0; i < r->n; i++) {
+        if (rows_at(r, i, "time_s") <= t) {
+            k = i;
+        }
+    }
+    return k;
+}
+
+static atd_scenario *rows_load(atd_ctx *ctx, const char *file)
+{
+    char path[1024];
+    snprintf(path, sizeof path, "%s/scenarios/%s", ATD_SOURCE_DIR, file);
+    atd_scenario *s = atd_scenario_load(ctx, path);
+    if (s == NULL) {
+        fprintf(stderr, "%s\n", atd_ctx_message(ctx));
+    }
+    return s;
+}
+
+#endif

@@ -1,0 +1,817 @@
+/* Scenario and parameter files, time profiles, `atdrive check` and the CSV writer.
+ *
+ * Files are written into a fresh mkdtemp directory laid out like the repository:
+ *   <tmp>/params/   parameter files referenced by scenarios ("../params/...")
+ *   <tmp>/scen/     scenario files, good and bad
+ * Every bad input asserts its status and that the message names the file, the line (where the
+ * problem has one), the key and what is allowed. */
+#define _XOPEN_SOURCE 700
+
+#include <dirent.h>
+#include <fcntl.h>
+#include <ftw.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "atdrive/io.h"
+#include "atdrive/scenario.h"
+#include "atdrive/status.h"
+#include "core/params_internal.h"
+#include "io/csv.h"
+#include "test_util.h"
+
+static char tmp_root[256];
+
+static void path_in(char *buf, size_t len, const char *rel)
+{
+    snprintf(buf, len, "%s/%s", tmp_root, rel);
+}
+
+static void write_bytes(const char *rel, const char *data, size_t n)
+{
+    char path[512];
+    path_in(path, sizeof path, rel);
+    FILE *f = fopen(path, "wb");
+    if (f == NULL || fwrite(data, 1, n, f) != n || fclose(f) != 0) {
+        fprintf(stderr, "cannot write %s\n", path);
+        exit(2);
+    }
+}
+
+static void write_text(const char *rel, const char *text)
+{
+    write_bytes(rel, text, strlen(text));
+}
+
+static int remove_entry(const char *path, const struct stat *st, int flag, struct FTW *ftw)
+{
+    (void)st;
+    (void)flag;
+    (void)ftw;
+    return remove(path);
+}
+
+/* Message check: prints the message when a needle is missing, so failures explain themselves. */
+static void check_message(atd_ctx *ctx, const char *what, const char *needle)
+{
+    const char *msg = atd_ctx_message(ctx);
+    if (needle == NULL) {
+        return;
+    }
+    if (strstr(msg, needle) != NULL) {
+        ATD_CHECK(1);
+    } else {
+        ATD_CHECK(strstr(msg, needle) != NULL);
+        fprintf(stderr, "  case %s: message lacks \"%s\":\n  %s\n", what, needle, msg);
+    }
+}
+
+/* ---------------------------------------------------------------------------------------- */
+
+static void test_profiles(void)
+{
+    /* A ramp 0 -> 10 over [0, 1], a step to 20 at 1, a ramp to 40 at 3. */
+    double t[] = {0.0, 1.0, 1.0, 3.0};
+    double v[] = {0.0, 10.0, 20.0, 40.0};
+    atd_profile p = {4, t, v};
+    ATD_CHECK_CLOSE(atd_profile_eval(&p, -2.5), 0.0, 0, 0);
+    ATD_CHECK_CLOSE(atd_profile_eval(&p, 0.0), 0.0, 0, 0);
+    ATD_CHECK_CLOSE(atd_profile_eval(&p, 0.385), 3.85, 1e-14, 0);
+    ATD_CHECK_CLOSE(atd_profile_eval(&p, 0.999), 9.99, 1e-12, 0);
+    ATD_CHECK_CLOSE(atd_profile_eval(&p, 1.0), 20.0, 0, 0); /* right-continuous step */
+    ATD_CHECK_CLOSE(atd_profile_eval(&p, 2.385), 33.85, 1e-14, 0);
+    ATD_CHECK_CLOSE(atd_profile_eval(&p, 3.0), 40.0, 0, 0);
+    ATD_CHECK_CLOSE(atd_profile_eval(&p, 1e6), 40.0, 0, 0);
+    ATD_CHECK_CLOSE(atd_profile_next_break(&p, -1.0), 0.0, 0, 0);
+    ATD_CHECK_CLOSE(atd_profile_next_break(&p, 0.0), 1.0, 0, 0);
+    ATD_CHECK_CLOSE(atd_profile_next_break(&p, 0.5), 1.0, 0, 0);
+    ATD_CHECK_CLOSE(atd_profile_next_break(&p, 1.0), 3.0, 0, 0);
+    ATD_CHECK(isinf(atd_profile_next_break(&p, 3.0)));
+    ATD_CHECK(isinf(atd_profile_next_break(&p, 7.0)));
+
+    /* A step at the very first point: before it the first value, from it on the second. */
+    double ts[] = {2.0, 2.0};
+    double vs[] = {1.0, 0.0};
+    atd_profile s = {2, ts, vs};
+    ATD_CHECK_CLOSE(atd_profile_eval(&s, 1.999), 1.0, 0, 0);
+    ATD_CHECK_CLOSE(atd_profile_eval(&s, 2.0), 0.0, 0, 0);
+    ATD_CHECK_CLOSE(atd_profile_next_break(&s, 1.0), 2.0, 0, 0);
+    ATD_CHECK(isinf(atd_profile_next_break(&s, 2.0)));
+
+    atd_profile c = {0, NULL, NULL};
+    ATD_CHECK_CLOSE(atd_profile_eval(&c, 1.0), 0.0, 0, 0); /* empty profile */
+    ATD_CHECK(isinf(atd_profile_next_break(&c, 1.0)));
+    ATD_CHECK_STATUS(atd_profile_set_constant(&c, 2.385), ATD_OK);
+    ATD_CHECK(c.n == 1);
+    ATD_CHECK_CLOSE(atd_profile_eval(&c, -1e9), 2.385, 0, 0);
+    ATD_CHECK_CLOSE(atd_profile_eval(&c, 1e9), 2.385, 0, 0);
+    ATD_CHECK(isinf(atd_profile_next_break(&c, 0.0)));
+    ATD_CHECK_STATUS(atd_profile_copy(&c, &p), ATD_OK);
+    ATD_CHECK(c.n == 4 && c.t_s != t && c.value != v);
+    ATD_CHECK_CLOSE(atd_profile_eval(&c, 2.385), 33.85, 1e-14, 0);
+    atd_profile_free(&c);
+    ATD_CHECK(c.n == 0 && c.t_s == NULL && c.value == NULL);
+    atd_profile_free(&c);
+}
+
+/* ---------------------------------------------------------------------------------------- */
+
+static const char lockup_file[] =
+    "# lock-up parameters for the tests\n"
+    "lockup = {\n"
+    "  apply_pressure_bar = 5.0;\n"
+    "  ramp_time_s = 0.8;\n"
+    "  faces = 3;\n"
+    "};\n";
+
+static const char sedan_file[] =
+    "vehicle = {\n"
+    "  mass_kg = 1500;\n"
+    "  drag_coeff = 0.31;\n"
+    "};\n"
+    "gearbox = {\n"
+    "  ratios = [2.8, 1.6, 1.1, 0.8];\n"
+    "  downshift_speeds_kmh = [9.0, 20.0, 38.5];\n"
+    "  upshift_min_engine_speed_rpm = 1200.0;\n"
+    "};\n";
+
+static const char rig_file[] =
+    "name = \"fig04_rig_lockup\";\n"
+    "description = \"Dyno rig with lock-up at SR 0.9\";\n"
+    "kind = \"rig\";\n"
+    "duration_s = 5;   # an integer where a real is expected\n"
+    "output_interval_s = 0.001;\n"
+    "solver = { rtol = 1e-6; max_order = 3; max_events = 5000L; max_step_s = 0.01; };\n"
+    "parameters = { lockup = \"../params/lockup_test.cfg\"; };\n"
+    "converter = { pump_exit_angle_deg = 20.5; density_kg_m3 = 850.0; "
+    "fluid_inertia_length_m = 0.30; };\n"
+    "lockup = { ramp_time_s = 0.25; };\n"
+    "rig = {\n"
+    "  start = \"state\";\n"
+    "  initial_pump_speed_rpm = 1500.0;\n"
+    "  initial_turbine_speed_rpm = 300;\n"
+    "  initial_flow_m3_s = 0.0213;\n"
+    "  pump_torque = { time_s = [0.0, 2.0]; torque_Nm = [50.0, 100.0]; };\n"
+    "  turbine_load_Nm = -87.5;\n"
+    "  turbine_brake = false;\n"
+    "  lockup = { trigger = \"speed_ratio\"; speed_ratio = 0.90; };\n"
+    "};\n";
+
+static const char driveline_file[] =
+    "kind = \"driveline\";\n"
+    "t_start_s = -1.0;\n"
+    "duration_s = 30.0;\n"
+    "parameters = {\n"
+    "  vehicle = \"../params/sedan.cfg\";\n"
+    "  gearbox = \"../params/sedan.cfg\";\n"
+    "};\n"
+    "gearbox = { upshift_speeds_kmh = [16.0, 31.0, 52.0]; };\n"
+    "vehicle = { mass_kg = 1417.5; };\n"
+    "driveline = {\n"
+    "  start = \"idle_drive\";\n"
+    "  throttle = { time_s = [0.0, 5.0]; angle_deg = [0.0, 15.0]; };\n"
+    "  brake_Nm = 12.5;\n"
+    "  selector = { time_s = [0.0, 24.0, 24.0]; position = [\"D\", \"D\", \"N\"]; };\n"
+    "  lockup_enabled = false;\n"
+    "};\n";
+
+static void test_valid_rig(atd_ctx *ctx)
+{
+    char path[512];
+    path_in(path, sizeof path, "scen/fig04.cfg");
+    write_text("scen/fig04.cfg", rig_file);
+    atd_scenario *s = atd_scenario_load(ctx, path);
+    ATD_CHECK(s != NULL);
+    if (s == NULL) {
+        fprintf(stderr, "  %s\n", atd_ctx_message(ctx));
+        return;
+    }
+    ATD_CHECK(strcmp(s->name, "fig04_rig_lockup") == 0);
+    ATD_CHECK(strcmp(s->path, path) == 0);
+    ATD_CHECK(s->kind == ATD_SCENARIO_RIG);
+    ATD_CHECK_CLOSE(s->t_start_s, 0.0, 0, 0);
+    ATD_CHECK_CLOSE(s->duration_s, 5.0, 0, 0);
+    ATD_CHECK_CLOSE(s->output_interval_s, 0.001, 0, 0);
+    ATD_CHECK_CLOSE(s->solver.rtol, 1e-6, 0, 0);
+    ATD_CHECK(s->solver.max_order == 3);
+    ATD_CHECK(s->solver.max_events == 5000);
+    ATD_CHECK_CLOSE(s->solver.max_step_s, 0.01, 0, 0);
+    atd_solver_opts def;
+    atd_solver_opts_default(&def);
+    ATD_CHECK_CLOSE(s->solver.atol, def.atol, 0, 0); /* untouched keys keep the defaults */
+    ATD_CHECK(s->solver.max_num_steps == def.max_num_steps);
+
+    /* Converter overrides: degrees in the file, radians inside. */
+    ATD_CHECK_CLOSE(s->converter.pump_exit_angle_rad, 20.5 * ATD_PI / 180.0, 1e-15, 0);
+    ATD_CHECK_CLOSE(s->converter.density_kg_m3, 850.0, 0, 0);
+    ATD_CHECK_CLOSE(s->converter.fluid_inertia_length_m, 0.30, 0, 0);
+    atd_tc_params tcdef;
+    atd_tc_params_default(&tcdef);
+    ATD_CHECK_CLOSE(s->converter.pump_radius_m, tcdef.pump_radius_m, 0, 0);
+
+    /* Lock-up: file (bar -> Pa), then the scenario's override of ramp_time_s. */
+    ATD_CHECK_CLOSE(s->lockup.apply_pressure_Pa, 5.0e5, 1e-15, 0);
+    ATD_CHECK(s->lockup.faces == 3);
+    ATD_CHECK_CLOSE(s->lockup.ramp_time_s, 0.25, 0, 0);
+    ATD_CHECK_CLOSE(s->lockup.friction_coeff, 0.12, 0, 0);
+
+    /* Rig inputs: rpm -> rad/s. */
+    ATD_CHECK(s->rig.start == ATD_RIG_START_STATE);
+    ATD_CHECK_CLOSE(s->rig.initial_pump_speed_rad_s, 1500.0 * ATD_PI / 30.0, 1e-15, 0);
+    ATD_CHECK_CLOSE(s->rig.initial_turbine_speed_rad_s, 300.0 * ATD_PI / 30.0, 1e-15, 0);
+    ATD_CHECK_CLOSE(s->rig.initial_flow_m3_s, 0.0213, 0, 0);
+    ATD_CHECK(s->rig.pump_torque_Nm.n == 2);
+    ATD_CHECK_CLOSE(atd_profile_eval(&s->rig.pump_torque_Nm, 0.77), 69.25, 1e-14, 0);
+    ATD_CHECK_CLOSE(atd_profile_eval(&s->rig.pump_torque_Nm, 4.0), 100.0, 0, 0);
+    ATD_CHECK_CLOSE(s->rig.turbine_load_Nm, -87.5, 0, 0);
+    ATD_CHECK(s->rig.turbine_brake == 0);
+    ATD_CHECK(s->rig.lockup_trigger == ATD_LOCKUP_AT_SPEED_RATIO);
+    ATD_CHECK_CLOSE(s->rig.lockup_speed_ratio, 0.90, 0, 0);
+
+    char summary[128];
+    ATD_CHECK_STATUS(atd_check_file(ctx, path, summary, sizeof summary), ATD_OK);
+    ATD_CHECK(strcmp(summary, "scenario fig04_rig_lockup (rig), 5 s") == 0);
+    atd_scenario_destroy(s);
+}
+
+static void test_valid_driveline(atd_ctx *ctx)
+{
+    char path[512];
+    path_in(path, sizeof path, "scen/accel.cfg");
+    write_text("scen/accel.cfg", driveline_file);
+    atd_scenario *s = atd_scenario_load(ctx, path);
+    ATD_CHECK(s != NULL);
+    if (s == NULL) {
+        fprintf(stderr, "  %s\n", atd_ctx_message(ctx));
+        return;
+    }
+    ATD_CHECK(strcmp(s->name, "accel") == 0); /* no name: the file's stem */
+    ATD_CHECK(s->kind == ATD_SCENARIO_DRIVELINE);
+    ATD_CHECK_CLOSE(s->t_start_s, -1.0, 0, 0);
+    ATD_CHECK_CLOSE(s->duration_s, 30.0, 0, 0);
+    ATD_CHECK_CLOSE(s->output_interval_s, 0.01, 0, 0); /* default */
+
+    /* Referenced file (relative to the scenario's directory) then overrides; km/h -> m/s. */
+    ATD_CHECK_CLOSE(s->vehicle.mass_kg, 1417.5, 0, 0);    /* override beats the file */
+    ATD_CHECK_CLOSE(s->vehicle.drag_coeff, 0.31, 0, 0);   /* from the file */
+    ATD_CHECK_CLOSE(s->vehicle.tyre_radius_m, 0.3, 0, 0); /* default */
+    ATD_CHECK(s->gearbox.n_upshift == 3 && s->gearbox.n_downshift == 3);
+    ATD_CHECK_CLOSE(s->gearbox.upshift_speed_m_s[0], 16.0 / 3.6, 1e-15, 0);
+    ATD_CHECK_CLOSE(s->gearbox.upshift_speed_m_s[2], 52.0 / 3.6, 1e-15, 0);
+    ATD_CHECK_CLOSE(s->gearbox.downshift_speed_m_s[2], 38.5 / 3.6, 1e-15, 0);
+    ATD_CHECK_CLOSE(s->gearbox.upshift_min_engine_speed_rad_s, 1200.0 * ATD_PI / 30.0, 1e-15,
+                    0);
+    ATD_CHECK(s->gearbox.n_gears == 4);
+    ATD_CHECK_CLOSE(s->gearbox.ratio[3], 0.8, 0, 0);
+
+    /* Inputs: degrees stay degrees; the selector steps to neutral at 24 s. */
+    const atd_driveline_def *d = &s->driveline;
+    ATD_CHECK_CLOSE(atd_profile_eval(&d->throttle_deg, 2.385), 7.155, 1e-14, 0);
+    ATD_CHECK_CLOSE(atd_profile_eval(&d->throttle_deg, 29.0), 15.0, 0, 0);
+    ATD_CHECK_CLOSE(atd_profile_next_break(&d->throttle_deg, 0.0), 5.0, 0, 0);
+    ATD_CHECK_CLOSE(atd_profile_eval(&d->brake_Nm, 3.0), 12.5, 0, 0);
+    ATD_CHECK(atd_profile_eval(&d->selector, 23.999) == ATD_SELECTOR_DRIVE);
+    ATD_CHECK(atd_profile_eval(&d->selector, 24.0) == ATD_SELECTOR_NEUTRAL);
+    ATD_CHECK(atd_profile_eval(&d->selector, 29.0) == ATD_SELECTOR_NEUTRAL);
+    ATD_CHECK_CLOSE(atd_profile_next_break(&d->selector, 1.0), 24.0, 0, 0);
+    ATD_CHECK(isinf(atd_profile_next_break(&d->selector, 24.0)));
+    ATD_CHECK(d->lockup_enabled == 0);
+    ATD_CHECK(d->start == ATD_DRIVELINE_START_IDLE_DRIVE);
+
+    char summary[128];
+    ATD_CHECK_STATUS(atd_check_file(ctx, path, summary, sizeof summary), ATD_OK);
+    ATD_CHECK(strcmp(summary, "scenario accel (driveline), 30 s") == 0);
+    atd_scenario_destroy(s);
+
+    /* Scalar and string forms of the inputs; the rig's stall start and time trigger. */
+    write_text("scen/consts.cfg",
+               "kind = \"driveline\"; duration_s = 2.0;\n"
+               "driveline = { throttle_deg = 45; selector = \"N\"; };\n");
+    path_in(path, sizeof path, "scen/consts.cfg");
+    s = atd_scenario_load(ctx, path);
+    ATD_CHECK(s != NULL);
+    if (s != NULL) {
+        ATD_CHECK_CLOSE(atd_profile_eval(&s->driveline.throttle_deg, 1.0), 45.0, 0, 0);
+        ATD_CHECK(atd_profile_eval(&s->driveline.selector, 1.0) == ATD_SELECTOR_NEUTRAL);
+        ATD_CHECK_CLOSE(atd_profile_eval(&s->driveline.brake_Nm, 1.0), 0.0, 0, 0);
+        ATD_CHECK(s->driveline.lockup_enabled == 1);
+        ATD_CHECK_CLOSE(s->output_interval_s, 0.01, 0, 0);
+        atd_scenario_destroy(s);
+    }
+    write_text("scen/timed.cfg",
+               "kind = \"rig\"; duration_s = 3.0; t_start_s = 1.0;\n"
+               "rig = { pump_torque_Nm = 80.0; lockup = { trigger = \"time\"; time_s = 2.5; }; "
+               "};\n");
+    path_in(path, sizeof path, "scen/timed.cfg");
+    s = atd_scenario_load(ctx, path);
+    ATD_CHECK(s != NULL);
+    if (s != NULL) {
+        ATD_CHECK(s->rig.start == ATD_RIG_START_STALL);
+        ATD_CHECK(s->rig.lockup_trigger == ATD_LOCKUP_AT_TIME);
+        ATD_CHECK_CLOSE(s->rig.lockup_time_s, 2.5, 0, 0);
+        ATD_CHECK_CLOSE(atd_profile_eval(&s->rig.pump_torque_Nm, 3.0), 80.0, 0, 0);
+        ATD_CHECK_CLOSE(s->rig.turbine_load_Nm, -100.0, 0, 0);
+        ATD_CHECK(s->rig.turbine_brake == 1);
+        atd_scenario_destroy(s);
+    }
+}
+
+static void test_rolling_start(atd_ctx *ctx)
+{
+    char path[512];
+    write_text("scen/rolling.cfg",
+               "kind = \"driveline\"; duration_s = 20.0;\n"
+               "driveline = { start = \"rolling_neutral\"; initial_speed_kmh = 100.0;\n"
+               "  selector = { time_s = [0.0, 2.0, 2.0]; position = [\"N\", \"N\", \"D\"]; }; };\n");
+    path_in(path, sizeof path, "scen/rolling.cfg");
+    atd_scenario *s = atd_scenario_load(ctx, path);
+    ATD_CHECK(s != NULL);
+    if (s != NULL) {
+        ATD_CHECK(s->driveline.start == ATD_DRIVELINE_START_ROLLING_NEUTRAL);
+        ATD_CHECK_CLOSE(s->driveline.initial_speed_m_s, 100.0 / 3.6, 1e-15, 0);
+        ATD_CHECK(atd_profile_eval(&s->driveline.selector, 2.0) == ATD_SELECTOR_DRIVE);
+        atd_scenario_destroy(s);
+    }
+}
+
+/* The repository's scenario files load, with their parameter files found relative to them. */
+static void test_repo_scenarios(atd_ctx *ctx)
+{
+    static const char *const names[] = {"fig04_rig_lockup",   "fig04_rig_open",
+                                        "fig07_accel_lockup", "fig07_accel_no_lockup",
+                                        "fig11_engine_braking", "fig11_neutral_coast"};
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
+        char path[1024];
+        snprintf(path, sizeof path, "%s/scenarios/%s.cfg", ATD_SOURCE_DIR, names[i]);
+        atd_scenario *s = atd_scenario_load(ctx, path);
+        ATD_CHECK(s != NULL);
+        if (s == NULL) {
+            fprintf(stderr, "  %s\n", atd_ctx_message(ctx));
+            continue;
+        }
+        ATD_CHECK(strcmp(s->name, names[i]) == 0);
+        ATD_CHECK(s->kind == (i < 2 ? ATD_SCENARIO_RIG : ATD_SCENARIO_DRIVELINE));
+        atd_scenario_destroy(s);
+    }
+}
+
+static void test_create(atd_ctx *ctx)
+{
+    atd_scenario *s = atd_scenario_create(ctx, ATD_SCENARIO_RIG);
+    ATD_CHECK(s != NULL);
+    if (s != NULL) {
+        ATD_CHECK(s->kind == ATD_SCENARIO_RIG && s->path[0] == '\0');
+        ATD_CHECK_CLOSE(s->duration_s, 10.0, 0, 0);
+        ATD_CHECK_CLOSE(s->output_interval_s, 0.01, 0, 0);
+        ATD_CHECK_CLOSE(atd_profile_eval(&s->rig.pump_torque_Nm, 3.0), 100.0, 0, 0);
+        ATD_CHECK_CLOSE(s->rig.turbine_load_Nm, -100.0, 0, 0);
+        ATD_CHECK(s->rig.turbine_brake == 1);
+        ATD_CHECK(s->rig.lockup_trigger == ATD_LOCKUP_NEVER);
+        ATD_CHECK(s->rig.start == ATD_RIG_START_STALL);
+        ATD_CHECK_CLOSE(s->lockup.apply_pressure_Pa, 6.0e5, 0, 0);
+        atd_scenario_destroy(s);
+    }
+    s = atd_scenario_create(ctx, ATD_SCENARIO_DRIVELINE);
+    ATD_CHECK(s != NULL);
+    if (s != NULL) {
+        ATD_CHECK(s->kind == ATD_SCENARIO_DRIVELINE);
+        ATD_CHECK_CLOSE(atd_profile_eval(&s->driveline.throttle_deg, 3.0), 0.0, 0, 0);
+        ATD_CHECK_CLOSE(atd_profile_eval(&s->driveline.brake_Nm, 3.0), 0.0, 0, 0);
+        ATD_CHECK(atd_profile_eval(&s->driveline.selector, 3.0) == ATD_SELECTOR_DRIVE);
+        ATD_CHECK(s->driveline.lockup_enabled == 1);
+        ATD_CHECK_CLOSE(s->gearbox.final_drive_ratio, 3.64, 0, 0);
+        atd_scenario_destroy(s);
+    }
+    ATD_CHECK(atd_scenario_create(ctx, (atd_scenario_kind)7) == NULL);
+    ATD_CHECK_STATUS(atd_ctx_status(ctx), ATD_ERR_INVALID);
+    atd_scenario_destroy(NULL);
+}
+
+/* The repository's parameter files hold exactly the compiled-in defaults. */
+static void test_repo_params(atd_ctx *ctx)
+{
+    char path[1024];
+    snprintf(path, sizeof path, "%s/params/lockup_clutch.cfg", ATD_SOURCE_DIR);
+    atd_lockup_params def, got;
+    atd_lockup_params_default(&def);
+    got = (atd_lockup_params){0};
+    ATD_CHECK_STATUS(atd_params_load(ctx, path, atd_lockup_param_table(), &got), ATD_OK);
+    /* Field by field: the struct has padding after `faces`. */
+    ATD_CHECK(got.friction_coeff == def.friction_coeff && got.faces == def.faces &&
+              got.mean_radius_m == def.mean_radius_m && got.piston_area_m2 == def.piston_area_m2 &&
+              got.apply_pressure_Pa == def.apply_pressure_Pa &&
+              got.ramp_time_s == def.ramp_time_s && got.static_factor == def.static_factor &&
+              got.engage_delay_s == def.engage_delay_s);
+    char summary[128];
+    ATD_CHECK_STATUS(atd_check_file(ctx, path, summary, sizeof summary), ATD_OK);
+    ATD_CHECK(strcmp(summary, "parameter file: lockup (8 values)") == 0);
+
+    snprintf(path, sizeof path, "%s/params/compact_sedan.cfg", ATD_SOURCE_DIR);
+    atd_vehicle_params vdef, vgot;
+    atd_vehicle_params_default(&vdef);
+    vgot = (atd_vehicle_params){0};
+    ATD_CHECK_STATUS(atd_params_load(ctx, path, atd_vehicle_param_table(), &vgot), ATD_OK);
+    ATD_CHECK(memcmp(&vdef, &vgot, sizeof vdef) == 0);
+    atd_gearbox_params gdef, ggot;
+    atd_gearbox_params_default(&gdef);
+    ggot = (atd_gearbox_params){0};
+    ATD_CHECK_STATUS(atd_params_load(ctx, path, atd_gearbox_param_table(), &ggot), ATD_OK);
+    ATD_CHECK(ggot.n_gears == 4 && ggot.n_efficiency == 4 && ggot.n_upshift == 3 &&
+              ggot.n_downshift == 3 && ggot.lockup_min_gear == 3);
+    for (int i = 0; i < 4; i++) {
+        ATD_CHECK_CLOSE(ggot.ratio[i], gdef.ratio[i], 0, 0);
+        ATD_CHECK_CLOSE(ggot.efficiency[i], gdef.efficiency[i], 0, 0);
+    }
+    for (int i = 0; i < 3; i++) {
+        ATD_CHECK_CLOSE(ggot.upshift_speed_m_s[i], gdef.upshift_speed_m_s[i], 1e-15, 0);
+        ATD_CHECK_CLOSE(ggot.downshift_speed_m_s[i], gdef.downshift_speed_m_s[i], 1e-15, 0);
+    }
+    ATD_CHECK_CLOSE(ggot.upshift_min_engine_speed_rad_s, gdef.upshift_min_engine_speed_rad_s,
+                    1e-15, 0);
+    ATD_CHECK_CLOSE(ggot.final_drive_ratio, 3.64, 0, 0);
+    ATD_CHECK_STATUS(atd_check_file(ctx, path, summary, sizeof summary), ATD_OK);
+    ATD_CHECK(strcmp(summary, "parameter file: vehicle (8 values), gearbox (8 values)") == 0);
+
+    /* atd_params_load is strict, and names the group it looked for. */
+    atd_vehicle_params v = vdef;
+    write_text("params/bad_vehicle.cfg", "vehicle = {\n  mass = 1200.0;\n};\n");
+    path_in(path, sizeof path, "params/bad_vehicle.cfg");
+    ATD_CHECK_STATUS(atd_params_load(ctx, path, atd_vehicle_param_table(), &v),
+                     ATD_ERR_UNKNOWN_KEY);
+    check_message(ctx, "params_load unknown", path);
+    check_message(ctx, "params_load unknown", ":2:");
+    check_message(ctx, "params_load unknown", "did you mean 'mass_kg'?");
+    ATD_CHECK_STATUS(atd_params_load(ctx, path, atd_lockup_param_table(), &def),
+                     ATD_ERR_MISSING);
+    check_message(ctx, "params_load group", "no group 'lockup'");
+    check_message(ctx, "params_load group", "it holds: vehicle");
+
+    /* A parameter file whose cross-field rule fails under `check`. */
+    write_text("params/bad_gearbox.cfg",
+               "gearbox = {\n  ratios = [2.8, 1.6, 1.1, 0.8];\n"
+               "  downshift_speeds_kmh = [10.0, 35.0, 40.0];\n};\n");
+    path_in(path, sizeof path, "params/bad_gearbox.cfg");
+    ATD_CHECK_STATUS(atd_check_file(ctx, path, summary, sizeof summary), ATD_ERR_RANGE);
+    check_message(ctx, "check gearbox", path);
+    check_message(ctx, "check gearbox", ":1:");
+    check_message(ctx, "check gearbox", "gearbox.downshift_speeds_kmh");
+    check_message(ctx, "check gearbox", "below the matching upshift speed 30 km/h");
+    write_text("params/nothing.cfg", "# only a comment\n");
+    path_in(path, sizeof path, "params/nothing.cfg");
+    ATD_CHECK_STATUS(atd_check_file(ctx, path, summary, sizeof summary), ATD_ERR_MISSING);
+    check_message(ctx, "check nothing", "neither a scenario");
+    write_text("params/toplevel.cfg", "gearbx = { final_drive_ratio = 3.0; };\n");
+    path_in(path, sizeof path, "params/toplevel.cfg");
+    ATD_CHECK_STATUS(atd_check_file(ctx, path, summary, sizeof summary), ATD_ERR_UNKNOWN_KEY);
+    check_message(ctx, "check toplevel", "did you mean 'gearbox'?");
+}
+
+/* ---------------------------------------------------------------------------------------- */
+
+#define RIG_HEAD "kind = \"rig\";\nduration_s = 5.0;\nrig = { pump_torque_Nm = 100.0; };\n"
+#define DL_HEAD "kind = \"driveline\";\nduration_s = 5.0;\n"
+
+typedef struct bad_case {
+    const char *name;    /* file scen/<name>.cfg; NULL content: the file is not written */
+    const char *content;
+    int status;
+    const char *needle[4]; /* all must appear in the message (besides the file name) */
+} bad_case;
+
+static const bad_case bad_cases[] = {
+    {"unknown_key", RIG_HEAD "durration_s = 3.0;\n", ATD_ERR_UNKNOWN_KEY,
+     {":4:", "'durration_s'", "did you mean 'duration_s'?"}},
+    {"unitless_key", RIG_HEAD "converter = {\n  pump_radius = 0.1;\n};\n", ATD_ERR_UNKNOWN_KEY,
+     {":5:", "converter.pump_radius", "did you mean 'pump_radius_m'?"}},
+    {"unknown_far", RIG_HEAD "colour = \"red\";\n", ATD_ERR_UNKNOWN_KEY,
+     {":4:", "'colour'", "allowed keys in (top level): name, description, kind"}},
+    {"unknown_rig_key", "kind = \"rig\";\nduration_s = 5.0;\nrig = {\n  pump_torque_nm = 5.0;\n};\n",
+     ATD_ERR_UNKNOWN_KEY, {":4:", "rig.pump_torque_nm", "did you mean 'pump_torque_Nm'?"}},
+    {"type_string", RIG_HEAD "converter = { density_kg_m3 = \"heavy\"; };\n", ATD_ERR_TYPE,
+     {":4:", "converter.density_kg_m3 = \"heavy\"", "expected a number, got a string",
+      "allowed (0,"}},
+    {"type_duration", "kind = \"rig\";\nduration_s = \"5 s\";\nrig = {};\n", ATD_ERR_TYPE,
+     {":2:", "duration_s = \"5 s\"", "expected a number", "allowed (0, 1e+07] s"}},
+    {"type_bool", "kind = \"rig\";\nduration_s = 5.0;\nrig = { turbine_brake = 1; };\n",
+     ATD_ERR_TYPE, {":3:", "rig.turbine_brake = 1", "expected true or false"}},
+    {"type_int", RIG_HEAD "lockup = { faces = 2.5; };\n", ATD_ERR_TYPE,
+     {":4:", "lockup.faces = 2.5", "expected an integer", "[1, 20]"}},
+    {"type_group", RIG_HEAD "solver = 5;\n", ATD_ERR_TYPE,
+     {":4:", "solver = 5", "expected a group"}},
+    {"missing_duration", "kind = \"rig\";\nrig = {};\n", ATD_ERR_MISSING,
+     {"missing required key 'duration_s'", "allowed (0, 1e+07] s"}},
+    {"missing_kind", "duration_s = 5.0;\nrig = {};\n", ATD_ERR_MISSING,
+     {"missing required key 'kind'", "\"rig\", \"driveline\""}},
+    {"missing_block", "kind = \"driveline\";\nduration_s = 5.0;\n", ATD_ERR_MISSING,
+     {"missing required key 'driveline'", "kind = \"driveline\""}},
+    {"missing_state", "kind = \"rig\";\nduration_s = 5.0;\nrig = {\n  start = \"state\";\n"
+                      "  initial_pump_speed_rpm = 1000.0;\n  initial_turbine_speed_rpm = 0;\n};\n",
+     ATD_ERR_MISSING, {":3:", "rig.initial_flow_m3_s", "start = \"state\"", "[-1, 1] m^3/s"}},
+    {"negative_inertia", RIG_HEAD "converter = {\n  pump_inertia_kg_m2 = -0.1;\n};\n",
+     ATD_ERR_RANGE, {":5:", "converter.pump_inertia_kg_m2 = -0.1", "out of range", "allowed"}},
+    {"density_zero", RIG_HEAD "converter = { density_kg_m3 = 0; };\n", ATD_ERR_RANGE,
+     {":4:", "converter.density_kg_m3 = 0", "out of range", "allowed (0,"}},
+    {"gear_ratio_zero", DL_HEAD "driveline = {};\ngearbox = {\n  ratios = [2.8, 0.0, 1.1, 0.8];\n};\n",
+     ATD_ERR_RANGE, {":5:", "gearbox.ratios[1] = 0", "allowed (0, 50]"}},
+    {"shift_order", DL_HEAD "driveline = {};\ngearbox = {\n  upshift_speeds_kmh = [15.0, 50.0, 30.0];\n};\n",
+     ATD_ERR_RANGE, {":4:", "invalid gearbox parameters", "gearbox.upshift_speeds_kmh",
+                     "must ascend"}},
+    {"downshift_above", DL_HEAD "driveline = {};\ngearbox = { downshift_speeds_kmh = [10.0, 35.0, 40.0]; };\n",
+     ATD_ERR_RANGE, {":4:", "gearbox.downshift_speeds_kmh", "35 km/h",
+                     "below the matching upshift speed 30 km/h"}},
+    {"throttle_120", DL_HEAD "driveline = {\n  throttle = { time_s = [0.0, 1.0]; angle_deg = [0.0, 120.0]; };\n};\n",
+     ATD_ERR_RANGE, {":4:", "driveline.throttle.angle_deg[1] = 120", "allowed [0, 90] deg"}},
+    {"selector_x", DL_HEAD "driveline = {\n  selector = { time_s = [0.0]; position = [\"X\"]; };\n};\n",
+     ATD_ERR_RANGE, {":4:", "driveline.selector.position[0] = \"X\"",
+                     "allowed values \"D\", \"N\""}},
+    {"times_decrease", "kind = \"rig\";\nduration_s = 5.0;\nrig = {\n  pump_torque = {\n"
+                       "    time_s = [0.0, 2.0,\n              1.0];\n"
+                       "    torque_Nm = [50.0, 100.0, 80.0];\n  };\n};\n",
+     ATD_ERR_RANGE, {":6:", "rig.pump_torque.time_s[2] = 1", "must not decrease", "2 s"}},
+    {"length_mismatch", "kind = \"rig\";\nduration_s = 5.0;\nrig = {\n"
+                        "  pump_torque = { time_s = [0.0, 2.0]; torque_Nm = [50.0, 100.0, 80.0]; };\n};\n",
+     ATD_ERR_RANGE, {":4:", "rig.pump_torque.torque_Nm has 3 elements",
+                     "rig.pump_torque.time_s has 2", "same length"}},
+    {"triple_step", "kind = \"rig\";\nduration_s = 5.0;\nrig = {\n"
+                    "  pump_torque = { time_s = [0.0, 1.0, 1.0, 1.0]; torque_Nm = [50.0, 60.0, 70.0, 80.0]; };\n};\n",
+     ATD_ERR_RANGE, {":4:", "rig.pump_torque.time_s[3] = 1", "at most two may share a time"}},
+    {"empty_profile", "kind = \"rig\";\nduration_s = 5.0;\nrig = {\n"
+                      "  pump_torque = { time_s = []; torque_Nm = []; };\n};\n",
+     ATD_ERR_RANGE, {":4:", "rig.pump_torque.time_s has 0 elements", "allowed 1 to 100000"}},
+    {"overflow", "kind = \"rig\";\nduration_s = 5.0;\nrig = {\n  turbine_load_Nm = -1e400;\n};\n",
+     ATD_ERR_NONFINITE, {":4:", "rig.turbine_load_Nm = -inf", "not a finite number",
+                         "[-10000, 0] N m"}},
+    {"int_overflow", "kind = \"rig\";\nduration_s = 99999999999;\nrig = {};\n", ATD_ERR_RANGE,
+     {":2:", "integer 99999999999 is too large", "99999999999.0"}},
+    {"syntax", RIG_HEAD "t_start_s = ;\n", ATD_ERR_PARSE, {":4:", "syntax error"}},
+    {"mixed_array", "kind = \"rig\";\nduration_s = 5.0;\nrig = {\n"
+                    "  pump_torque = { time_s = [0.0, 2]; torque_Nm = [50.0, 100.0]; };\n};\n",
+     ATD_ERR_PARSE, {":4:", "mismatched element type", "write 2.0, not 2"}},
+    {"include", RIG_HEAD "@include \"other.cfg\"\n", ATD_ERR_PARSE,
+     {":4:", "@include is not supported"}},
+    {"missing_ref", RIG_HEAD "parameters = {\n  lockup = \"../params/nope.cfg\";\n};\n",
+     ATD_ERR_IO, {":5:", "parameters.lockup", "nope.cfg", "No such file or directory"}},
+    {"ref_without_group", RIG_HEAD "parameters = { lockup = \"../params/sedan.cfg\"; };\n",
+     ATD_ERR_MISSING, {":4:", "sedan.cfg", "no group 'lockup'", "it holds: vehicle, gearbox"}},
+    {"ref_bad_key", RIG_HEAD "parameters = { lockup = \"../params/typo.cfg\"; };\n",
+     ATD_ERR_UNKNOWN_KEY, {"typo.cfg:2:", "lockup.apply_pressure_Pa",
+                           "did you mean 'apply_pressure_bar'?", ":4: in parameters.lockup"}},
+    {"ref_not_string", RIG_HEAD "parameters = { lockup = 3; };\n", ATD_ERR_TYPE,
+     {":4:", "parameters.lockup = 3", "expected a string"}},
+    {"empty", "", ATD_ERR_MISSING, {"is empty"}},
+    {"binary", NULL, ATD_ERR_PARSE, {":2:", "NUL byte", "binary"}},
+    {"rig_in_driveline", DL_HEAD "driveline = {};\nrig = { pump_torque_Nm = 5.0; };\n",
+     ATD_ERR_INVALID, {":4:", "group 'rig'", "kind = \"driveline\""}},
+    {"engine_in_rig", RIG_HEAD "engine = { cylinders = 4; };\n", ATD_ERR_INVALID,
+     {":4:", "engine", "rig scenario"}},
+    {"both_torques", "kind = \"rig\";\nduration_s = 5.0;\nrig = {\n"
+                     "  pump_torque = { time_s = [0.0]; torque_Nm = [50.0]; };\n"
+                     "  pump_torque_Nm = 5.0;\n};\n",
+     ATD_ERR_INVALID, {":5:", "rig.pump_torque_Nm", "not both"}},
+    {"bad_trigger", "kind = \"rig\";\nduration_s = 5.0;\nrig = {\n"
+                    "  lockup = { trigger = \"sometimes\"; };\n};\n",
+     ATD_ERR_RANGE, {":4:", "rig.lockup.trigger = \"sometimes\"",
+                     "\"never\", \"speed_ratio\", \"time\""}},
+    {"speed_ratio_range", "kind = \"rig\";\nduration_s = 5.0;\nrig = {\n"
+                          "  lockup = { trigger = \"speed_ratio\"; speed_ratio = 1.2; };\n};\n",
+     ATD_ERR_RANGE, {":4:", "rig.lockup.speed_ratio = 1.2", "allowed (0, 1]"}},
+    {"stall_no_torque", "kind = \"rig\";\nduration_s = 5.0;\nrig = {\n  pump_torque_Nm = 0.0;\n};\n",
+     ATD_ERR_RANGE, {":4:", "rig.pump_torque_Nm", "positive pump torque"}},
+    {"bad_name", "name = \"fig 04/x\";\n" RIG_HEAD, ATD_ERR_RANGE,
+     {":1:", "name = \"fig 04/x\"", "A-Z a-z 0-9 _ . -"}},
+    {"interval_long", RIG_HEAD "output_interval_s = 6.0;\n", ATD_ERR_RANGE,
+     {":4:", "output_interval_s = 6", "allowed (0, 5] s"}},
+    {"too_many_gears", DL_HEAD "driveline = {};\n"
+                       "gearbox = { ratios = [11.0, 10.0, 9.0, 8.0, 7.0, 6.0, 5.0, 4.0, 3.0, 2.0, 1.0]; };\n",
+     ATD_ERR_RANGE, {":4:", "gearbox.ratios has 11 elements", "allowed 1 to 10"}},
+    {"solver_order", RIG_HEAD "solver = { max_order = 6; };\n", ATD_ERR_RANGE,
+     {":4:", "solver.max_order = 6", "allowed [1, 5]"}},
+    {"rolling_no_speed", DL_HEAD "driveline = {\n  start = \"rolling_neutral\";\n  selector = \"N\";\n};\n",
+     ATD_ERR_MISSING, {":3:", "driveline.initial_speed_kmh", "[0, 300] km/h"}},
+    {"rolling_in_drive", DL_HEAD "driveline = {\n  start = \"rolling_neutral\";\n"
+                         "  initial_speed_kmh = 80.0;\n};\n",
+     ATD_ERR_RANGE, {":3:", "driveline.selector", "needs the selector in \"N\""}},
+    {"speed_in_idle", DL_HEAD "driveline = { initial_speed_kmh = 80.0; };\n", ATD_ERR_INVALID,
+     {":3:", "driveline.initial_speed_kmh", "only used with start = \"rolling_neutral\""}},
+    {"int64_overflow", "kind = \"rig\";\nrig = {};\nduration_s = 99999999999999999999L;\n",
+     ATD_ERR_RANGE, {":3:", "99999999999999999999", "too large for a 64-bit integer"}},
+    {"profile_key", "kind = \"rig\";\nduration_s = 5.0;\nrig = {\n"
+                    "  pump_torque = { time = [0.0]; torque_Nm = [50.0]; };\n};\n",
+     ATD_ERR_UNKNOWN_KEY, {":4:", "rig.pump_torque.time", "did you mean 'time_s'?"}},
+    {"bar_range", RIG_HEAD "lockup = { apply_pressure_bar = 250.0; };\n", ATD_ERR_RANGE,
+     {":4:", "lockup.apply_pressure_bar = 250", "(0, 100] bar"}},
+};
+
+static void test_bad_inputs(atd_ctx *ctx)
+{
+    write_text("params/typo.cfg", "lockup = {\n  apply_pressure_Pa = 6.0e5;\n};\n");
+    size_t n = sizeof bad_cases / sizeof bad_cases[0];
+    ATD_CHECK(n >= 25);
+    for (size_t i = 0; i < n; i++) {
+        const bad_case *c = &bad_cases[i];
+        char rel[128], path[512];
+        snprintf(rel, sizeof rel, "scen/%s.cfg", c->name);
+        path_in(path, sizeof path, rel);
+        if (c->content != NULL) {
+            write_text(rel, c->content);
+        } else {
+            static const char bin[] = "kind = \"rig\";\nduration_s = 5\0.0;\n";
+            write_bytes(rel, bin, sizeof bin - 1);
+        }
+        atd_ctx_clear(ctx);
+        atd_scenario *s = atd_scenario_load(ctx, path);
+        ATD_CHECK(s == NULL);
+        atd_scenario_destroy(s);
+        if (atd_ctx_status(ctx) != c->status) {
+            fprintf(stderr, "  case %s: status %s, expected %s: %s\n", c->name,
+                    atd_status_name(atd_ctx_status(ctx)), atd_status_name(c->status),
+                    atd_ctx_message(ctx));
+        }
+        ATD_CHECK_STATUS(atd_ctx_status(ctx), c->status);
+        if (getenv("ATD_TEST_VERBOSE") != NULL) {
+            printf("%-18s %s\n", c->name, atd_ctx_message(ctx));
+        }
+        check_message(ctx, c->name, path);
+        for (size_t k = 0; k < 4; k++) {
+            check_message(ctx, c->name, c->needle[k]);
+        }
+        /* `atdrive check` reports the same problem. */
+        char summary[64];
+        ATD_CHECK_STATUS(atd_check_file(ctx, path, summary, sizeof summary), c->status);
+        ATD_CHECK(summary[0] == '\0');
+    }
+
+    /* Problems with the file itself. */
+    char path[512];
+    path_in(path, sizeof path, "scen/does_not_exist.cfg");
+    ATD_CHECK(atd_scenario_load(ctx, path) == NULL);
+    ATD_CHECK_STATUS(atd_ctx_status(ctx), ATD_ERR_IO);
+    check_message(ctx, "missing file", path);
+    check_message(ctx, "missing file", "No such file or directory");
+
+    path_in(path, sizeof path, "scen");
+    ATD_CHECK(atd_scenario_load(ctx, path) == NULL);
+    ATD_CHECK_STATUS(atd_ctx_status(ctx), ATD_ERR_IO);
+    check_message(ctx, "directory", "is a directory");
+
+    /* 17 MiB (sparse): refused before reading. */
+    path_in(path, sizeof path, "scen/huge.cfg");
+    int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ATD_CHECK(fd >= 0 && ftruncate(fd, 17L * 1024 * 1024) == 0);
+    if (fd >= 0) {
+        close(fd);
+    }
+    ATD_CHECK(atd_scenario_load(ctx, path) == NULL);
+    ATD_CHECK_STATUS(atd_ctx_status(ctx), ATD_ERR_IO);
+    check_message(ctx, "huge", path);
+    check_message(ctx, "huge", "larger than 16 MiB");
+    unlink(path);
+
+    ATD_CHECK(atd_scenario_load(ctx, NULL) == NULL);
+    ATD_CHECK_STATUS(atd_ctx_status(ctx), ATD_ERR_INVALID);
+    ATD_CHECK(atd_scenario_load(NULL, path) == NULL); /* a NULL ctx is accepted */
+}
+
+/* Paths in `parameters` are relative to the scenario's directory, not the working directory,
+ * and absolute paths are used as they are. */
+static void test_paths(atd_ctx *ctx)
+{
+    char abs_ref[512], content[1024], path[512];
+    path_in(abs_ref, sizeof abs_ref, "params/lockup_test.cfg");
+    snprintf(content, sizeof content,
+             "kind = \"rig\"; duration_s = 1.0; rig = {};\n"
+             "parameters = { lockup = \"%s\"; };\n", abs_ref);
+    write_text("scen/deep/abs.cfg", content);
+    path_in(path, sizeof path, "scen/deep/abs.cfg");
+    atd_scenario *s = atd_scenario_load(ctx, path);
+    ATD_CHECK(s != NULL);
+    if (s != NULL) {
+        ATD_CHECK(s->lockup.faces == 3);
+        atd_scenario_destroy(s);
+    }
+    write_text("scen/deep/rel.cfg", "kind = \"rig\"; duration_s = 1.0; rig = {};\n"
+                                    "parameters = { lockup = \"../../params/lockup_test.cfg\"; };\n");
+    path_in(path, sizeof path, "scen/deep/rel.cfg");
+    s = atd_scenario_load(ctx, path);
+    ATD_CHECK(s != NULL);
+    if (s != NULL) {
+        ATD_CHECK_CLOSE(s->lockup.ramp_time_s, 0.8, 0, 0);
+        atd_scenario_destroy(s);
+    }
+    /* The same reference one level up no longer resolves: the directory counts, not the cwd. */
+    write_text("scen/deep/wrong.cfg", "kind = \"rig\"; duration_s = 1.0; rig = {};\n"
+                                      "parameters = { lockup = \"../params/lockup_test.cfg\"; };\n");
+    path_in(path, sizeof path, "scen/deep/wrong.cfg");
+    ATD_CHECK(atd_scenario_load(ctx, path) == NULL);
+    ATD_CHECK_STATUS(atd_ctx_status(ctx), ATD_ERR_IO);
+    check_message(ctx, "wrong relative", "scen/deep/../params/lockup_test.cfg");
+}
+
+/* ---------------------------------------------------------------------------------------- */
+
+static int count_partials(const char *dir_rel)
+{
+    char dir[512];
+    path_in(dir, sizeof dir, dir_rel);
+    DIR *d = opendir(dir);
+    int n = 0;
+    struct dirent *e;
+    while (d && (e = readdir(d)) != NULL) {
+        n += strstr(e->d_name, ".partial-") != NULL;
+    }
+    if (d) {
+        closedir(d);
+    }
+    return n;
+}
+
+static void test_csv(atd_ctx *ctx)
+{
+    static const atd_var cols[] = {{"time_s", "s", "time"},
+                                   {"speed_ratio", "-", "SR"},
+                                   {"flow_m3_s", "m3/s", "Q"}};
+    char path[512];
+    path_in(path, sizeof path, "out");
+    mkdir(path, 0755);
+    path_in(path, sizeof path, "out/run.csv");
+    atd_csv *csv = atd_csv_open(ctx, path, cols, 3);
+    ATD_CHECK(csv != NULL);
+    ATD_CHECK(access(path, F_OK) != 0); /* nothing under the final name before commit */
+    ATD_CHECK(count_partials("out") == 1);
+    double r1[] = {0.0, 0.5, 0.0213};
+    double r2[] = {0.001, NAN, INFINITY};
+    double r3[] = {2.385, -INFINITY, 1.0 / 3.0};
+    ATD_CHECK_STATUS(atd_csv_row(csv, r1), ATD_OK);
+    ATD_CHECK_STATUS(atd_csv_row(csv, r2), ATD_OK);
+    ATD_CHECK_STATUS(atd_csv_row(csv, r3), ATD_OK);
+    ATD_CHECK_STATUS(atd_csv_commit(csv), ATD_OK);
+    ATD_CHECK(count_partials("out") == 0);
+    FILE *f = fopen(path, "r");
+    ATD_CHECK(f != NULL);
+    if (f != NULL) {
+        char buf[512];
+        size_t n = fread(buf, 1, sizeof buf - 1, f);
+        buf[n] = '\0';
+        fclose(f);
+        ATD_CHECK(strcmp(buf, "time_s,speed_ratio,flow_m3_s\n"
+                              "0,0.5,0.0213\n"
+                              "0.001,nan,inf\n"
+                              "2.385,-inf,0.3333333333\n") == 0);
+    }
+
+    path_in(path, sizeof path, "out/aborted.csv");
+    csv = atd_csv_open(ctx, path, cols, 3);
+    ATD_CHECK(csv != NULL);
+    ATD_CHECK_STATUS(atd_csv_row(csv, r1), ATD_OK);
+    atd_csv_abort(csv);
+    ATD_CHECK(access(path, F_OK) != 0);
+    ATD_CHECK(count_partials("out") == 0);
+    atd_csv_abort(NULL);
+    ATD_CHECK_STATUS(atd_csv_commit(NULL), ATD_ERR_INVALID);
+
+    path_in(path, sizeof path, "no_such_dir/run.csv");
+    ATD_CHECK(atd_csv_open(ctx, path, cols, 3) == NULL);
+    ATD_CHECK_STATUS(atd_ctx_status(ctx), ATD_ERR_IO);
+    check_message(ctx, "csv dir", path);
+    check_message(ctx, "csv dir", "No such file or directory");
+    ATD_CHECK(atd_csv_open(ctx, path, cols, 0) == NULL);
+    ATD_CHECK_STATUS(atd_ctx_status(ctx), ATD_ERR_INVALID);
+}
+
+int main(void)
+{
+    snprintf(tmp_root, sizeof tmp_root, "/tmp/atd_test_scenario_XXXXXX");
+    if (mkdtemp(tmp_root) == NULL) {
+        perror("mkdtemp");
+        return 2;
+    }
+    char dir[512];
+    path_in(dir, sizeof dir, "params");
+    mkdir(dir, 0755);
+    path_in(dir, sizeof dir, "scen");
+    mkdir(dir, 0755);
+    path_in(dir, sizeof dir, "scen/deep");
+    mkdir(dir, 0755);
+    write_text("params/lockup_test.cfg", lockup_file);
+    write_text("params/sedan.cfg", sedan_file);
+
+    atd_ctx *ctx = atd_ctx_create();
+    test_profiles();
+    test_valid_rig(ctx);
+    test_valid_driveline(ctx);
+    test_rolling_start(ctx);
+    test_repo_scenarios(ctx);
+    test_create(ctx);
+    test_repo_params(ctx);
+    test_bad_inputs(ctx);
+    test_paths(ctx);
+    test_csv(ctx);
+    atd_ctx_destroy(ctx);
+
+    nftw(tmp_root, remove_entry, 16, FTW_DEPTH | FTW_PHYS);
+    ATD_TEST_END();
+}

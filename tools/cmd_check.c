@@ -1,0 +1,44 @@
+/* atdrive check FILE: validate without running. */
+#include <stdio.h>
+#include <string.h>
+
+#include "atdrive/io.h"
+#include "atdrive/status.h"
+#include "cli.h"
+
+int atd_cmd_check(int argc, char **argv)
+{
+    const char *file = NULL;
+    for (int i = 1; i < argc; i++) {
+        if (strcmp(argv[i], "--help") == 0) {
+            printf("usage: atdrive check FILE\n\n"
+                   "Validates a scenario file (and the parameter files it references) or a\n"
+                   "parameter file: every key, type, range and profile. Exit status 0 when valid.\n");
+            return ATD_EXIT_OK;
+        }
+        if (argv[i][0] == '-' || file != NULL) {
+            fprintf(stderr, "atdrive check: unexpected argument '%s' (usage: atdrive check FILE)\n",
+                    argv[i]);
+            return ATD_EXIT_USAGE;
+        }
+        file = argv[i];
+    }
+    if (file == NULL) {
+        fprintf(stderr, "atdrive check: missing FILE (usage: atdrive check FILE)\n");
+        return ATD_EXIT_USAGE;
+    }
+    atd_ctx *ctx = atd_ctx_create();
+    if (ctx == NULL) {
+        fprintf(stderr, "atdrive: out of memory\n");
+        return ATD_EXIT_FAIL;
+    }
+    char summary[512];
+    int rc = atd_check_file(ctx, file, summary, sizeof summary);
+    if (rc != ATD_OK) {
+        atd_cli_report(ctx);
+    } else {
+        printf("%s: ok: %s\n", file, summary);
+    }
+    atd_ctx_destroy(ctx);
+    return rc == ATD_OK ? ATD_EXIT_OK : ATD_EXIT_FAIL;
+}

@@ -1,0 +1,175 @@
+/* atdrive run FILE [--out DIR]: run a scenario, write DIR/<scenario>.csv, print a summary
+ * (final state, mode events, solver counters, energy audit). The CSV is written to a
+ * temporary file and renamed only when the run completed. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "atdrive/assembly.h"
+#include "atdrive/scenario.h"
+#include "atdrive/status.h"
+#include "cli.h"
+#include "io/csv.h"
+
+/* Discrete-state columns whose changes make the event log. */
+static const char *const mode_columns[] = {"stator_held", "flow_mode", "lockup_state",
+                                           "turbine_held", "gear", "selector", "fuel_cut"};
+#define N_MODE_COLUMNS (sizeof mode_columns / sizeof mode_columns[0])
+#define MAX_LOGGED_EVENTS 40
+
+typedef struct run_state {
+    atd_csv *csv;
+    const atd_var *vars;
+    size_t ny;
+    int mode_index[N_MODE_COLUMNS];
+    double pre[N_MODE_COLUMNS];
+    long logged, changes;
+    int quiet;
+} run_state;
+
+static int on_row(void *user, double t, const double *y, size_t ny, atd_row_kind kind)
+{
+    run_state *s = user;
+    (void)ny;
+    if (kind == ATD_ROW_PRE_EVENT) {
+        for (size_t k = 0; k < N_MODE_COLUMNS; k++) {
+            s->pre[k] = s->mode_index[k] >= 0 ? y[s->mode_index[k]] : 0.0;
+        }
+    } else if (kind == ATD_ROW_POST_EVENT) {
+        for (size_t k = 0; k < N_MODE_COLUMNS; k++) {
+            if (s->mode_index[k] < 0 || y[s->mode_index[k]] == s->pre[k]) {
+                continue;
+            }
+            s->changes++;
+            if (!s->quiet && s->logged < MAX_LOGGED_EVENTS) {
+                printf("  event t = %10.6f s  %-13s %g -> %g\n", t, mode_columns[k], s->pre[k],
+                       y[s->mode_index[k]]);
+                s->logged++;
+            }
+        }
+    }
+    return s->csv ? atd_csv_row(s->csv, y) : 0;
+}
+
+static void run_usage(FILE *f)
+{
+    fprintf(f, "usage: atdrive run FILE [--out DIR] [--quiet]\n\n"
+               "Runs the scenario FILE and writes DIR/<scenario name>.csv (default DIR: .):\n"
+               "one row per output interval plus one before and one after every event. Prints\n"
+               "the mode events, the final state, solver counters and the energy audit.\n");
+}
+
+static int find_column(const atd_var *vars, size_t ny, const char *name)
+{
+    for (size_t i = 0; i < ny; i++) {
+        if (strcmp(vars[i].name, name) == 0) {
+            return (int)i;
+        }
+    }
+    return -1;
+}
+
+static void print_summary(const atd_scenario *sc, const atd_run_result *r, const atd_var *vars,
+                          long changes)
+{
+    printf("scenario %s: %g s simulated in %.3f ms\n", sc->name, sc->duration_s,
+           r->wall_s * 1e3);
+    printf("  mode changes: %ld; solver: %ld steps, %ld rhs, %ld jacobians, %ld state events, "
+           "%ld time events\n",
+           changes, r->stats.steps, r->stats.rhs_evals, r->stats.jac_evals,
+           r->stats.state_events, r->stats.time_events);
+    static const char *const shown[] = {
+        "pump_speed_rad_s", "turbine_speed_rad_s", "engine_speed_rpm", "speed_ratio",
+        "torque_ratio", "flow_m3_s", "vehicle_speed_kmh", "gear", "fuel_used_kg",
+        "lockup_state", "shaft_efficiency"};
+    printf("  final:");
+    for (size_t i = 0; i < sizeof shown / sizeof shown[0]; i++) {
+        int c = find_column(vars, r->ny, shown[i]);
+        if (c >= 0 && c < 64) {
+            printf(" %s=%.6g", shown[i], r->final_row[c]);
+        }
+    }
+    printf("\n  energy audit: input %.6g J", r->audit.input_J);
+    for (size_t i = 0; i < r->audit.n_terms; i++) {
+        printf(", %s %.6g", r->audit.terms[i].name, r->audit.terms[i].value_J);
+    }
+    double rel = r->audit.input_J != 0.0 ? fabs(r->audit.residual_J / r->audit.input_J) : 0.0;
+    printf("\n  energy residual %.3g J (%.2e of the input)\n", r->audit.residual_J, rel);
+}
+
+int atd_cmd_run(int argc, char **argv)
+{
+    const char *file = NULL, *outdir = ".";
+    int quiet = 0;
+    for (int i = 1; i < argc; i++) {
+        if (strcmp(argv[i], "--help") == 0) {
+            run_usage(stdout);
+            return ATD_EXIT_OK;
+        } else if (strcmp(argv[i], "--out") == 0 && i + 1 < argc) {
+            outdir = argv[++i];
+        } else if (strcmp(argv[i], "--quiet") == 0) {
+            quiet = 1;
+        } else if (argv[i][0] != '-' && file == NULL) {
+            file = argv[i];
+        } else {
+            fprintf(stderr, "atdrive run: unexpected argument '%s'\n", argv[i]);
+            run_usage(stderr);
+            return ATD_EXIT_USAGE;
+        }
+    }
+    if (file == NULL) {
+        fprintf(stderr, "atdrive run: missing scenario FILE\n");
+        run_usage(stderr);
+        return ATD_EXIT_USAGE;
+    }
+    atd_ctx *ctx = atd_ctx_create();
+    if (ctx == NULL) {
+        return ATD_EXIT_FAIL;
+    }
+    atd_scenario *sc = atd_scenario_load(ctx, file);
+    if (sc == NULL) {
+        atd_cli_report(ctx);
+        atd_ctx_destroy(ctx);
+        return ATD_EXIT_FAIL;
+    }
+    if (atd_cli_mkdirs(outdir) != 0) {
+        atd_scenario_destroy(sc);
+        atd_ctx_destroy(ctx);
+        return ATD_EXIT_FAIL;
+    }
+    char path[4200];
+    snprintf(path, sizeof path, "%s/%s.csv", outdir, sc->name);
+    run_state st = {0};
+    st.vars = atd_scenario_outputs(sc->kind, &st.ny);
+    st.quiet = quiet;
+    for (size_t k = 0; k < N_MODE_COLUMNS; k++) {
+        st.mode_index[k] = find_column(st.vars, st.ny, mode_columns[k]);
+    }
+    st.csv = atd_csv_open(ctx, path, st.vars, st.ny);
+    if (st.csv == NULL) {
+        atd_cli_report(ctx);
+        atd_scenario_destroy(sc);
+        atd_ctx_destroy(ctx);
+        return ATD_EXIT_FAIL;
+    }
+    atd_cli_install_signal_handlers();
+    sc->solver.cancel = &atd_cli_interrupted;
+    atd_run_result res;
+    int rc = atd_run_scenario(ctx, sc, on_row, &st, &res);
+    if (rc == ATD_OK) {
+        rc = atd_csv_commit(st.csv);
+    } else {
+        atd_csv_abort(st.csv);
+    }
+    if (rc != ATD_OK) {
+        atd_cli_report(ctx);
+        fprintf(stderr, "atdrive: no output written (%s not created)\n", path);
+    } else {
+        print_summary(sc, &res, st.vars, st.changes);
+        printf("  wrote %s\n", path);
+    }
+    atd_scenario_destroy(sc);
+    atd_ctx_destroy(ctx);
+    return rc == ATD_OK ? ATD_EXIT_OK : ATD_EXIT_FAIL;
+}
