@@ -31,6 +31,8 @@ endif()
 # Dependencies: Debian's SUNDIALS (CVODE), libconfig, PLplot, libmatio.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBCONFIG REQUIRED IMPORTED_TARGET libconfig)
+pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)
+pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
 find_path(SUNDIALS_INCLUDE_DIR cvode/cvode.h REQUIRED)
 foreach(lib cvode nvecserial sunmatrixdense sunlinsoldense)
   find_library(SUNDIALS_${lib}_LIBRARY NAMES sundials_${lib} REQUIRED)
@@ -49,9 +51,10 @@ target_include_directories(atdrive_obj
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
          $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${SUNDIALS_INCLUDE_DIR})
-target_link_libraries(atdrive_obj PRIVATE PkgConfig::LIBCONFIG)
+target_link_libraries(atdrive_obj PRIVATE PkgConfig::LIBCONFIG PkgConfig::PLPLOT PkgConfig::MATIO)
 
-set(ATD_PRIVATE_LIBS PkgConfig::LIBCONFIG ${SUNDIALS_LIBRARIES} ${MATH_LIBRARY})
+set(ATD_PRIVATE_LIBS PkgConfig::LIBCONFIG PkgConfig::PLPLOT PkgConfig::MATIO ${SUNDIALS_LIBRARIES}
+    ${MATH_LIBRARY})
 
 add_library(atdrive_static STATIC $<TARGET_OBJECTS:atdrive_obj>)
 set_target_properties(atdrive_static PROPERTIES OUTPUT_NAME atdrive EXPORT_NAME atdrive_static)
@@ -64,7 +67,7 @@ foreach(t atdrive_static atdrive_shared)
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 endforeach()
 target_link_libraries(atdrive_static PUBLIC $<BUILD_INTERFACE:${ATD_PRIVATE_LIBS}>
-  $<INSTALL_INTERFACE:${SUNDIALS_LIBRARIES};${MATH_LIBRARY};config>)
+  $<INSTALL_INTERFACE:${SUNDIALS_LIBRARIES};${MATH_LIBRARY};config;plplot;matio>)
 target_link_libraries(atdrive_shared PRIVATE ${ATD_PRIVATE_LIBS})
 add_library(atdrive::atdrive ALIAS atdrive_shared)
 add_library(atdrive::atdrive_static ALIAS atdrive_static)
@@ -76,10 +79,18 @@ set_target_properties(atdrive_cli PROPERTIES OUTPUT_NAME atdrive)
 target_compile_options(atdrive_cli PRIVATE ${ATD_WARNINGS})
 target_include_directories(atdrive_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(atdrive_cli PRIVATE atdrive_static)
+# `atdrive paper` finds the paper's scenario files in the source tree it was built from.
+target_compile_definitions(atdrive_cli PRIVATE
+  ATD_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/scenarios")
 
 if(ATD_BUILD_TESTS AND BUILD_TESTING)
   add_subdirectory(tests)
   add_subdirectory(bench)
+  # The figure test decodes the PNGs it checks with libpng.
+  pkg_check_modules(LIBPNG REQUIRED IMPORTED_TARGET libpng)
+  if(TARGET test_paper)
+    target_link_libraries(test_paper PRIVATE PkgConfig::LIBPNG)
+  endif()
 endif()
 
 # Installation: library, headers, CMake package, pkg-config file.

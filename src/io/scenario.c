@@ -755,7 +755,7 @@ static int read_config(atd_ctx *ctx, const char *path, config_t *cfg)
 static int check_param(const loader *l, const config_setting_t *s, const atd_param_table *t,
                        const atd_param_desc *d, const char *key, double v)
 {
-    char where[KEY_LEN + 32];
+    char where[JOIN_PATH_LEN + 32];
     snprintf(where, sizeof where, "%s:%u: ", l->path, line_of(s));
     atd_param_desc named = *d;
     named.key = key;

@@ -645,6 +645,44 @@ static void test_bad_inputs(atd_ctx *ctx)
         ATD_CHECK(summary[0] == '\0');
     }
 
+    /* The largest profile allowed, and one point more. */
+    for (int extra = 0; extra < 2; extra++) {
+        int n_pts = 100000 + extra;
+        size_t cap = (size_t)n_pts * 24 + 256;
+        char *text = malloc(cap);
+        size_t used = (size_t)snprintf(text, cap, "kind = \"rig\";\nduration_s = 5.0;\n"
+                                                  "rig = { pump_torque = {\ntime_s = [");
+        for (int i = 0; i < n_pts; i++) {
+            used += (size_t)snprintf(text + used, cap - used, "%s%.4f", i ? "," : "", i * 1e-4);
+        }
+        used += (size_t)snprintf(text + used, cap - used, "];\ntorque_Nm = [");
+        for (int i = 0; i < n_pts; i++) {
+            used += (size_t)snprintf(text + used, cap - used, "%s%d.5", i ? "," : "", 50 + i % 7);
+        }
+        snprintf(text + used, cap - used, "]; }; };\n");
+        write_text("scen/big.cfg", text);
+        free(text);
+        char big[512];
+        path_in(big, sizeof big, "scen/big.cfg");
+        atd_scenario *s = atd_scenario_load(ctx, big);
+        if (extra == 0) {
+            ATD_CHECK(s != NULL && s->rig.pump_torque_Nm.n == 100000);
+            if (s != NULL) {
+                ATD_CHECK_CLOSE(atd_profile_eval(&s->rig.pump_torque_Nm, 1.00005), 55.0, 1e-12,
+                                0);
+                ATD_CHECK_CLOSE(atd_profile_next_break(&s->rig.pump_torque_Nm, 9.99985), 9.9999,
+                                1e-15, 0);
+            }
+        } else {
+            ATD_CHECK(s == NULL);
+            ATD_CHECK_STATUS(atd_ctx_status(ctx), ATD_ERR_RANGE);
+            check_message(ctx, "big", ":4:");
+            check_message(ctx, "big", "rig.pump_torque.time_s has 100001 elements");
+            check_message(ctx, "big", "allowed 1 to 100000");
+        }
+        atd_scenario_destroy(s);
+    }
+
     /* Problems with the file itself. */
     char path[512];
     path_in(path, sizeof path, "scen/does_not_exist.cfg");

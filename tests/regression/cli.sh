@@ -1,0 +1,101 @@
+#!/bin/sh
+# Command-line tests: help and version, the steady map's exact checks, a rig run's CSV, and
+# every error path of the CLI (exit status, message naming file/key/value, no partial output).
+# usage: sh cli.sh ATDRIVE SOURCE_DIR WORK_DIR
+set -u
+cli=$1
+src=$2
+work=$3
+rm -rf "$work"
+mkdir -p "$work"
+passed=0
+failed=0
+ok() { passed=$((passed + 1)); }
+bad() { failed=$((failed + 1)); echo "FAIL: $*" >&2; }
+check() { if eval "$1"; then ok; else bad "$2"; fi; }
+
+# expect STATUS PATTERN CMD...: runs CMD, checks its exit status and that stderr+stdout match
+# the extended regular expression PATTERN.
+expect() {
+    want=$1
+    pattern=$2
+    shift 2
+    out=$("$@" 2>&1)
+    got=$?
+    if [ "$got" -ne "$want" ]; then
+        bad "'$*' exited $got, expected $want: $out"
+    elif ! printf '%s' "$out" | grep -Eq -- "$pattern"; then
+        bad "'$*' output does not match '$pattern': $out"
+    else
+        ok
+    fi
+}
+
+expect 0 'usage: atdrive COMMAND' "$cli" --help
+expect 0 '^atdrive [0-9]+\.[0-9]+\.[0-9]+' "$cli" --version
+for c in run map check; do
+    expect 0 "usage: atdrive $c" "$cli" "$c" --help
+done
+expect 2 "unknown command 'frobnicate'" "$cli" frobnicate
+expect 2 'usage' "$cli"
+
+# Steady map: closed-form stall TR0 = 1.8286, K0 = 18.4386 rad/s/sqrt(N m) to 1e-4 relative.
+"$cli" map --sr-min 0 --sr-max 0 --out "$work/stall.csv" >/dev/null 2>&1
+check "awk -F, 'NR==2 { tr=\$2/1.8286-1; k=\$3/18.4386-1; exit !(tr<1e-4 && tr>-1e-4 && k<1e-4 && k>-1e-4) }' '$work/stall.csv'" \
+    "map at SR 0 does not give TR0 1.8286 and K0 18.4386"
+# Homogeneity: TR, K and efficiency at 1000 and 3000 rpm identical to 1e-9.
+"$cli" map --pump-speed-rpm 1000 --sr-step 0.05 --sr-max 0.95 > "$work/m1000.csv"
+"$cli" map --pump-speed-rpm 3000 --sr-step 0.05 --sr-max 0.95 > "$work/m3000.csv"
+check "paste -d, '$work/m1000.csv' '$work/m3000.csv' | awk -F, 'NR>1 { for (i = 2; i <= 5; i++) { d = \$i - \$(i+14); if (d < 0) d = -d; if (d > 1e-9 * (\$i < 0 ? -\$i : \$i) + 1e-12) exit 1 } }'" \
+    "map depends on pump speed"
+# Coupling point: the stator starts to free-wheel at SR 0.909 +- 0.001.
+"$cli" map --sr-min 0.89 --sr-max 0.93 --sr-step 0.0001 > "$work/coupling.csv"
+check "awk -F, 'NR>1 && \$8==0 { exit !(\$1 > 0.908 && \$1 < 0.910) } END { }' '$work/coupling.csv' && grep -q ',0,' '$work/coupling.csv'" \
+    "coupling point not at SR 0.909"
+# Reverse flow above SR 1.02: Q < 0, pump torque < 0, stator free, TR = 1.
+"$cli" map --sr-min 1.03 --sr-max 2 --sr-step 0.01 > "$work/reverse.csv"
+check "awk -F, 'NR>1 { if (!(\$6 < 0 && \$9 < 0 && \$8 == 0 && \$2 > 1-1e-9 && \$2 < 1+1e-9 && \$12 == -1)) exit 1; n++ } END { exit !(n > 90) }' '$work/reverse.csv'" \
+    "reverse flow rows wrong"
+expect 2 "--sr-step" "$cli" map --sr-step 0
+expect 2 "not a number" "$cli" map --pump-speed-rpm fast
+expect 2 "out of range" "$cli" map --pump-speed-rpm -5
+expect 2 "must not be below" "$cli" map --sr-min 1 --sr-max 0.5
+expect 1 "nope.cfg" "$cli" map --params "$work/nope.cfg"
+
+# A rig run writes its CSV with the documented columns and nothing else.
+expect 0 'energy residual' "$cli" run "$src/scenarios/fig04_rig_lockup.cfg" --out "$work/run"
+check "head -1 '$work/run/fig04_rig_lockup.csv' | grep -q '^time_s,pump_speed_rad_s,turbine_speed_rad_s,stator_speed_rad_s,flow_m3_s,pump_torque_Nm,turbine_torque_Nm,stator_torque_Nm,lockup_torque_Nm,speed_ratio,torque_ratio,efficiency,shaft_efficiency,stator_held,flow_mode,lockup_state'" \
+    "rig CSV header"
+check "[ \$(wc -l < '$work/run/fig04_rig_lockup.csv') -gt 5001 ]" "rig CSV rows"
+check "[ \$(ls '$work/run' | wc -l) -eq 1 ]" "stray files in the output directory"
+
+# check accepts every shipped file.
+for f in "$src"/scenarios/*.cfg "$src"/params/*.cfg; do
+    expect 0 ': ok: ' "$cli" check "$f"
+done
+
+# Error paths: missing file, unknown key with suggestion, unit-less key, wrong type,
+# out-of-range value, solver failure (no CSV left behind), unwritable output directory.
+expect 1 "$work/missing.cfg" "$cli" run "$work/missing.cfg"
+# Modified copies of a scenario live beside a copy of params/, as in the source tree.
+cp -r "$src/params" "$work/params"
+mkdir -p "$work/s"
+cp "$src/scenarios/fig04_rig_open.cfg" "$work/s/unknown.cfg"
+printf 'converter = { pump_radius = 0.11; };\n' >> "$work/s/unknown.cfg"
+expect 1 "unknown.cfg.*pump_radius.*pump_radius_m" "$cli" check "$work/s/unknown.cfg"
+cp "$src/scenarios/fig04_rig_open.cfg" "$work/s/type.cfg"
+printf 'converter = { density_kg_m3 = "heavy"; };\n' >> "$work/s/type.cfg"
+expect 1 "type.cfg.*density_kg_m3" "$cli" run "$work/s/type.cfg" --out "$work/type"
+cp "$src/scenarios/fig04_rig_open.cfg" "$work/s/range.cfg"
+printf 'converter = { pump_inertia_kg_m2 = -0.092; };\n' >> "$work/s/range.cfg"
+expect 1 "range.cfg.*pump_inertia_kg_m2.*-0.092" "$cli" run "$work/s/range.cfg" --out "$work/range"
+check "[ ! -e '$work/range' ] || [ -z \"\$(ls -A '$work/range')\" ]" "output written for an invalid scenario"
+sed 's/^output_interval_s = 0.001;/output_interval_s = 0.001;\nsolver = { max_num_steps = 3; };/' \
+    "$src/scenarios/fig04_rig_open.cfg" > "$work/s/solver.cfg"
+expect 1 "CV_TOO_MUCH_WORK" "$cli" run "$work/s/solver.cfg" --out "$work/solver"
+check "[ -z \"\$(ls -A '$work/solver' 2>/dev/null)\" ]" "partial output left after a solver failure"
+expect 1 "not a directory|cannot create" "$cli" run "$src/scenarios/fig04_rig_open.cfg" --out "$work/run/fig04_rig_lockup.csv"
+expect 2 "unexpected argument" "$cli" run a.cfg b.cfg
+
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ]
