@@ -110,5 +110,8 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/atdriveConfigVersio
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/atdriveConfig.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/atdriveConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/atdrive)
+# The .pc file locates the prefix relative to itself, so an installed tree can be moved.
+file(RELATIVE_PATH ATD_PC_PREFIX_REL "/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/")
+string(REGEX REPLACE "/$" "" ATD_PC_PREFIX_REL "${ATD_PC_PREFIX_REL}")
 configure_file(cmake/atdrive.pc.in ${CMAKE_CURRENT_BINARY_DIR}/atdrive.pc @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/atdrive.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -5,6 +5,8 @@
 #ifndef ATDRIVE_ASSEMBLY_H
 #define ATDRIVE_ASSEMBLY_H
 
+#include "atdrive/export.h"
+
 #include "atdrive/model.h"
 #include "atdrive/scenario.h"
 #include "atdrive/solver.h"
@@ -18,13 +20,13 @@ typedef struct atd_assembly atd_assembly;
 /** Builds the assembly the scenario describes (rig or driveline), validating parameters.
  *  The scenario is copied; it need not outlive the assembly. NULL on failure (message on
  *  ctx). The ctx must outlive the assembly: model callbacks report through it. */
-atd_assembly *atd_assembly_create(atd_ctx *ctx, const atd_scenario *scenario);
-void atd_assembly_destroy(atd_assembly *a);
+ATD_API atd_assembly *atd_assembly_create(atd_ctx *ctx, const atd_scenario *scenario);
+ATD_API void atd_assembly_destroy(atd_assembly *a);
 /** The model interface of the assembly (owned by it). */
-const atd_model *atd_assembly_model(const atd_assembly *a);
+ATD_API const atd_model *atd_assembly_model(const atd_assembly *a);
 /** Initial state at the scenario's start time (e.g. steady stall or steady idle computed from
  *  the model) into x[nx]; also sets the initial modes. */
-int atd_assembly_initial_state(atd_assembly *a, double *x);
+ATD_API int atd_assembly_initial_state(atd_assembly *a, double *x);
 
 /** Summary of a run. */
 typedef struct atd_run_result {
@@ -39,10 +41,10 @@ typedef struct atd_run_result {
 /** Runs a scenario: creates the assembly, computes the initial state, integrates over the
  *  scenario's duration with its solver settings, feeds each row to `row` (may be NULL) and
  *  fills result (may be NULL). */
-int atd_run_scenario(atd_ctx *ctx, const atd_scenario *scenario, atd_row_fn row, void *user,
+ATD_API int atd_run_scenario(atd_ctx *ctx, const atd_scenario *scenario, atd_row_fn row, void *user,
                      atd_run_result *result);
 /** Output variables of the assembly kind of a scenario (for writing headers before a run). */
-const atd_var *atd_scenario_outputs(atd_scenario_kind kind, size_t *ny);
+ATD_API const atd_var *atd_scenario_outputs(atd_scenario_kind kind, size_t *ny);
 
 #ifdef __cplusplus
 }

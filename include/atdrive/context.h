@@ -4,6 +4,8 @@
 #ifndef ATDRIVE_CONTEXT_H
 #define ATDRIVE_CONTEXT_H
 
+#include "atdrive/export.h"
+
 #include <stddef.h>
 
 #ifdef __cplusplus
@@ -13,29 +15,29 @@ extern "C" {
 typedef struct atd_ctx atd_ctx;
 
 /** New context, or NULL when out of memory. */
-atd_ctx *atd_ctx_create(void);
+ATD_API atd_ctx *atd_ctx_create(void);
 /** Frees a context; NULL is accepted. */
-void atd_ctx_destroy(atd_ctx *ctx);
+ATD_API void atd_ctx_destroy(atd_ctx *ctx);
 
 /** Records an error: status and a printf-style message. Returns status, so that callers can
  *  write `return atd_ctx_error(ctx, ATD_ERR_RANGE, "...", ...);`. A NULL ctx is accepted. */
-int atd_ctx_error(atd_ctx *ctx, int status, const char *fmt, ...)
+ATD_API int atd_ctx_error(atd_ctx *ctx, int status, const char *fmt, ...)
 #if defined(__GNUC__)
     __attribute__((format(printf, 3, 4)))
 #endif
     ;
 /** Prepends context ("while loading X: ") to the current message. Returns the status kept. */
-int atd_ctx_prefix(atd_ctx *ctx, const char *fmt, ...)
+ATD_API int atd_ctx_prefix(atd_ctx *ctx, const char *fmt, ...)
 #if defined(__GNUC__)
     __attribute__((format(printf, 2, 3)))
 #endif
     ;
 /** Status of the last recorded error (ATD_OK when none). */
-int atd_ctx_status(const atd_ctx *ctx);
+ATD_API int atd_ctx_status(const atd_ctx *ctx);
 /** Message of the last recorded error ("" when none); valid until the next error or clear. */
-const char *atd_ctx_message(const atd_ctx *ctx);
+ATD_API const char *atd_ctx_message(const atd_ctx *ctx);
 /** Forgets the last error. */
-void atd_ctx_clear(atd_ctx *ctx);
+ATD_API void atd_ctx_clear(atd_ctx *ctx);
 
 #ifdef __cplusplus
 }

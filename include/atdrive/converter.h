@@ -9,6 +9,8 @@
 #ifndef ATDRIVE_CONVERTER_H
 #define ATDRIVE_CONVERTER_H
 
+#include "atdrive/export.h"
+
 #include "atdrive/context.h"
 #include "atdrive/params.h"
 
@@ -88,26 +90,26 @@ typedef struct atd_tc_steady_point {
 } atd_tc_steady_point;
 
 /** Fills the Honda CR-V defaults. */
-void atd_tc_params_default(atd_tc_params *p);
+ATD_API void atd_tc_params_default(atd_tc_params *p);
 /** The parameter table ("converter" group) used by files and validation. */
-const atd_param_table *atd_tc_param_table(void);
+ATD_API const atd_param_table *atd_tc_param_table(void);
 /** Validates p (ranges, finiteness, positive-definite mass matrix) and precomputes tc.
  *  Returns ATD_OK or an error with the offending parameter named on ctx. */
-int atd_tc_init(atd_ctx *ctx, atd_tc *tc, const atd_tc_params *p);
+ATD_API int atd_tc_init(atd_ctx *ctx, atd_tc *tc, const atd_tc_params *p);
 
 /** Fluid torques, head and loss at speeds w[3] = {w_p, w_t, w_s} and flow Q. `dir` is the flow
  *  mode: FORWARD uses the blade exits as crossing velocities and sgn(Q) = +1, REVERSE the
  *  blade inlets and sgn(Q) = -1, so the result is smooth in Q within a mode (at Q == 0 the
  *  head is that mode's one-sided limit and the loss pressure is +-L0). STUCK gives zero
  *  torques, loss and loss power, and head_Pa = H(0+). */
-void atd_tc_eval(const atd_tc *tc, const double w[3], double Q, atd_flow_mode dir,
+ATD_API void atd_tc_eval(const atd_tc *tc, const double w[3], double Q, atd_flow_mode dir,
                  atd_tc_fluid *out);
 /** Limit of the Euler head as Q -> 0 from the side given by dir (FORWARD: H(0+),
  *  REVERSE: H(0-)) [Pa]. */
-double atd_tc_zero_flow_head(const atd_tc *tc, const double w[3], atd_flow_mode dir);
+ATD_API double atd_tc_zero_flow_head(const atd_tc *tc, const double w[3], atd_flow_mode dir);
 /** Shock-loss pressure at zero flow L0 = 1/2 C_sh rho sum(dv^2) at u = 0 [Pa], >= 0: the
  *  Coulomb-like threshold the driving pressure must exceed to start the flow. */
-double atd_tc_zero_flow_loss(const atd_tc *tc, const double w[3]);
+ATD_API double atd_tc_zero_flow_loss(const atd_tc *tc, const double w[3]);
 
 /** Steady operating point at pump speed w_p > 0 and turbine speed w_t (any sign allowed),
  *  with the stator one-way-clutch logic (held while its torque is >= 0, free otherwise) and
@@ -116,18 +118,18 @@ double atd_tc_zero_flow_loss(const atd_tc *tc, const double w[3]);
  *  returned, so the dead band is where no flowing steady state exists. Returns ATD_OK,
  *  ATD_ERR_INVALID (w_p <= 0 or a speed not finite) or ATD_ERR_NO_STEADY_STATE (a started
  *  flow without loss grows without bound, or neither clutch state is consistent). */
-int atd_tc_steady(const atd_tc *tc, double w_p, double w_t, atd_tc_steady_point *out);
+ATD_API int atd_tc_steady(const atd_tc *tc, double w_p, double w_t, atd_tc_steady_point *out);
 
 /** Stall in closed form (w_t = w_s = 0, zero inlet angles, C_sh = 1): u/w_p = k [m], TR0 and
  *  K0 [rad/s/sqrt(N m)]. Returns ATD_ERR_INVALID when the geometry gives no stall flow or the
  *  closed form does not apply (an inlet angle non-zero or C_sh != 1). */
-int atd_tc_stall_closed_form(const atd_tc *tc, double *k_m, double *tr0, double *k0);
+ATD_API int atd_tc_stall_closed_form(const atd_tc *tc, double *k_m, double *tr0, double *k0);
 
 /** Pump speed [rad/s] and flow [m^3/s] at stall (turbine and stator held) for a given pump
  *  torque > 0, from the steady equations (any inlet angles). Returns ATD_OK, ATD_ERR_INVALID
  *  (torque <= 0 or not finite) or ATD_ERR_NO_STEADY_STATE (no forward stall flow, or the
  *  clutch cannot hold the stator there). */
-int atd_tc_stall_state(const atd_tc *tc, double pump_torque_Nm, double *w_p, double *Q);
+ATD_API int atd_tc_stall_state(const atd_tc *tc, double pump_torque_Nm, double *w_p, double *Q);
 
 #ifdef __cplusplus
 }

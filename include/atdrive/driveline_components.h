@@ -4,6 +4,8 @@
 #ifndef ATDRIVE_DRIVELINE_COMPONENTS_H
 #define ATDRIVE_DRIVELINE_COMPONENTS_H
 
+#include "atdrive/export.h"
+
 #include "atdrive/context.h"
 #include "atdrive/params.h"
 
@@ -14,7 +16,7 @@ extern "C" {
 #define ATD_MAX_GEARS 10
 
 /** Lock-up clutch (wet friction clutch between pump and turbine). Full capacity
- *  mu*N*r_m*A_piston*dp = 328 N m with the defaults (our choice, notes/engine.md section 5). */
+ *  mu*N*r_m*A_piston*dp = 328 N m with the defaults (our choice, docs/model.md section 2). */
 typedef struct atd_lockup_params {
     double friction_coeff;      /**< kinetic friction coefficient mu [-]; default 0.12 */
     int faces;                  /**< friction faces N [-]; default 2 */
@@ -55,26 +57,26 @@ typedef struct atd_vehicle_params {
     double gravity_m_s2;            /**< [m/s^2]; default 9.81 (ours) */
 } atd_vehicle_params;
 
-void atd_lockup_params_default(atd_lockup_params *p);
-void atd_gearbox_params_default(atd_gearbox_params *p);
-void atd_vehicle_params_default(atd_vehicle_params *p);
-const atd_param_table *atd_lockup_param_table(void);
-const atd_param_table *atd_gearbox_param_table(void);
-const atd_param_table *atd_vehicle_param_table(void);
+ATD_API void atd_lockup_params_default(atd_lockup_params *p);
+ATD_API void atd_gearbox_params_default(atd_gearbox_params *p);
+ATD_API void atd_vehicle_params_default(atd_vehicle_params *p);
+ATD_API const atd_param_table *atd_lockup_param_table(void);
+ATD_API const atd_param_table *atd_gearbox_param_table(void);
+ATD_API const atd_param_table *atd_vehicle_param_table(void);
 /** Ranges from the tables plus cross-field rules (counts agree, ratios descending, shift
  *  speeds ascending, each downshift speed below its upshift speed). */
-int atd_lockup_params_validate(atd_ctx *ctx, const atd_lockup_params *p);
-int atd_gearbox_params_validate(atd_ctx *ctx, const atd_gearbox_params *p);
-int atd_vehicle_params_validate(atd_ctx *ctx, const atd_vehicle_params *p);
+ATD_API int atd_lockup_params_validate(atd_ctx *ctx, const atd_lockup_params *p);
+ATD_API int atd_gearbox_params_validate(atd_ctx *ctx, const atd_gearbox_params *p);
+ATD_API int atd_vehicle_params_validate(atd_ctx *ctx, const atd_vehicle_params *p);
 
 /** Full clutch capacity mu*N*r_m*A*dp [N m]. */
-double atd_lockup_full_capacity(const atd_lockup_params *p);
+ATD_API double atd_lockup_full_capacity(const atd_lockup_params *p);
 /** Capacity at time since command t_s (linear ramp, 0 before the command) [N m]. */
-double atd_lockup_capacity(const atd_lockup_params *p, double t_since_command_s);
+ATD_API double atd_lockup_capacity(const atd_lockup_params *p, double t_since_command_s);
 
 /** Checks every entry of a table against its range and finiteness (file units). The message
  *  names the group, key, value and allowed range. */
-int atd_params_check(atd_ctx *ctx, const atd_param_table *table, const void *params);
+ATD_API int atd_params_check(atd_ctx *ctx, const atd_param_table *table, const void *params);
 
 #ifdef __cplusplus
 }

@@ -10,6 +10,8 @@
 #ifndef ATDRIVE_ENGINE_H
 #define ATDRIVE_ENGINE_H
 
+#include "atdrive/export.h"
+
 #include "atdrive/context.h"
 #include "atdrive/params.h"
 
@@ -129,34 +131,34 @@ typedef struct atd_engine_out {
     double exhaust_pressure_Pa;   /**< p_ex [Pa] */
 } atd_engine_out;
 
-void atd_engine_params_default(atd_engine_params *p);
-const atd_param_table *atd_engine_param_table(void);
-int atd_engine_init(atd_ctx *ctx, atd_engine *eng, const atd_engine_params *p);
+ATD_API void atd_engine_params_default(atd_engine_params *p);
+ATD_API const atd_param_table *atd_engine_param_table(void);
+ATD_API int atd_engine_init(atd_ctx *ctx, atd_engine *eng, const atd_engine_params *p);
 
 /** Derivatives of the engine states x[ATD_ENG_NX] at throttle angle alpha_deg (0..90 deg, the
  *  range of Hendricks' beta1 fit) and crank speed w_rad_s in the given modes; dxdt and out
  *  (either may be NULL) receive the derivatives and every output. */
-void atd_engine_derivatives(const atd_engine *eng, const atd_engine_modes *m, double alpha_deg,
+ATD_API void atd_engine_derivatives(const atd_engine *eng, const atd_engine_modes *m, double alpha_deg,
                             double w_rad_s, const double *x, double *dxdt, atd_engine_out *out);
 /** Event indicators g[ATD_ENG_NG]; those that do not apply in the current modes return a
  *  constant of fixed sign so that they never trigger. */
-void atd_engine_indicators(const atd_engine *eng, const atd_engine_modes *m, double alpha_deg,
+ATD_API void atd_engine_indicators(const atd_engine *eng, const atd_engine_modes *m, double alpha_deg,
                            double w_rad_s, const double *x, double *g);
 /** Sets the modes consistent with the state at an event instant (or at the start) and applies
  *  the resets that go with them (u_i := dashpot at a fuel-cut start). Returns 1 when a mode
  *  changed or x was reset, 0 otherwise; a second call with nothing changed returns 0. */
-int atd_engine_update_modes(const atd_engine *eng, atd_engine_modes *m, double alpha_deg,
+ATD_API int atd_engine_update_modes(const atd_engine *eng, atd_engine_modes *m, double alpha_deg,
                             double w_rad_s, double *x);
 /** Steady idle with the throttle closed: engine at idle_speed_rad_s delivering load_Nm to the
  *  pump; solves the valve position, manifold pressure, film and lag states (u_i = valve, fuel
  *  used 0) and returns the consistent modes (idle PI linear). ATD_ERR_NO_STEADY_STATE when
  *  the valve range [0, 1] cannot hold load_Nm. */
-int atd_engine_idle_steady(atd_ctx *ctx, const atd_engine *eng, double load_Nm, double *x,
+ATD_API int atd_engine_idle_steady(atd_ctx *ctx, const atd_engine *eng, double load_Nm, double *x,
                            atd_engine_modes *m);
 /** Steady state at a fixed crank speed (dynamometer, w_rad_s >= min_speed_rad_s) and throttle
  *  angle, with the given fuel cut flag and the valve held at `valve` in [0, 1]: fills x
  *  (u_i = valve, fuel used 0; the valve is held in the FROZEN mode) and out (may be NULL). */
-int atd_engine_steady_at_speed(atd_ctx *ctx, const atd_engine *eng, double alpha_deg,
+ATD_API int atd_engine_steady_at_speed(atd_ctx *ctx, const atd_engine *eng, double alpha_deg,
                                double w_rad_s, int fuel_cut, double valve, double *x,
                                atd_engine_out *out);
 

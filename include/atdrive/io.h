@@ -3,6 +3,8 @@
 #ifndef ATDRIVE_IO_H
 #define ATDRIVE_IO_H
 
+#include "atdrive/export.h"
+
 #include <stddef.h>
 
 #include "atdrive/context.h"
@@ -17,7 +19,7 @@ extern "C" {
  *  validator). On success writes a one-line summary into summary[len] (may be NULL when len
  *  is 0), e.g. "scenario fig04_rig_lockup (rig), 5 s" or "parameter file: converter (20
  *  values)", and returns ATD_OK; otherwise returns the status with the message on ctx. */
-int atd_check_file(atd_ctx *ctx, const char *path, char *summary, size_t len);
+ATD_API int atd_check_file(atd_ctx *ctx, const char *path, char *summary, size_t len);
 
 #ifdef __cplusplus
 }

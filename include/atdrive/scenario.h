@@ -4,6 +4,8 @@
 #ifndef ATDRIVE_SCENARIO_H
 #define ATDRIVE_SCENARIO_H
 
+#include "atdrive/export.h"
+
 #include <stddef.h>
 
 #include "atdrive/context.h"
@@ -26,15 +28,15 @@ typedef struct atd_profile {
 } atd_profile;
 
 /** Value at time t. */
-double atd_profile_eval(const atd_profile *p, double t);
+ATD_API double atd_profile_eval(const atd_profile *p, double t);
 /** Time of the first breakpoint strictly after t, or INFINITY. */
-double atd_profile_next_break(const atd_profile *p, double t);
+ATD_API double atd_profile_next_break(const atd_profile *p, double t);
 /** Sets a profile to the constant v (allocates one point); returns ATD_OK or ATD_ERR_NOMEM. */
-int atd_profile_set_constant(atd_profile *p, double v);
+ATD_API int atd_profile_set_constant(atd_profile *p, double v);
 /** Copies src into dst (allocates); returns ATD_OK or ATD_ERR_NOMEM. */
-int atd_profile_copy(atd_profile *dst, const atd_profile *src);
+ATD_API int atd_profile_copy(atd_profile *dst, const atd_profile *src);
 /** Frees the points; the profile becomes empty. */
-void atd_profile_free(atd_profile *p);
+ATD_API void atd_profile_free(atd_profile *p);
 
 typedef enum atd_scenario_kind {
     ATD_SCENARIO_RIG = 0,       /**< converter on a dynamometer test rig (paper Fig. 3) */
@@ -113,14 +115,14 @@ typedef struct atd_scenario {
 
 /** Loads and validates a scenario file. NULL on failure, with the message on ctx (file, line,
  *  key, value, allowed range). */
-atd_scenario *atd_scenario_load(atd_ctx *ctx, const char *path);
+ATD_API atd_scenario *atd_scenario_load(atd_ctx *ctx, const char *path);
 /** A scenario with every default and constant-zero profiles (for building in code). */
-atd_scenario *atd_scenario_create(atd_ctx *ctx, atd_scenario_kind kind);
-void atd_scenario_destroy(atd_scenario *s);
+ATD_API atd_scenario *atd_scenario_create(atd_ctx *ctx, atd_scenario_kind kind);
+ATD_API void atd_scenario_destroy(atd_scenario *s);
 
 /** Loads the group `table->group` of a parameter file into params (which must hold defaults
  *  already: keys absent from the file keep them). */
-int atd_params_load(atd_ctx *ctx, const char *path, const atd_param_table *table, void *params);
+ATD_API int atd_params_load(atd_ctx *ctx, const char *path, const atd_param_table *table, void *params);
 
 #ifdef __cplusplus
 }

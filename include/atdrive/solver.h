@@ -4,6 +4,8 @@
 #ifndef ATDRIVE_SOLVER_H
 #define ATDRIVE_SOLVER_H
 
+#include "atdrive/export.h"
+
 #include <signal.h>
 #include <stddef.h>
 
@@ -47,13 +49,13 @@ typedef struct atd_solver_stats {
  *  status (the callback should record its message on the ctx). */
 typedef int (*atd_row_fn)(void *user, double t, const double *y, size_t ny, atd_row_kind kind);
 
-void atd_solver_opts_default(atd_solver_opts *o);
+ATD_API void atd_solver_opts_default(atd_solver_opts *o);
 
 /** Integrates model from t0 to t_end starting at x (length nx, overwritten with the final
  *  state). Performs the initial event iteration, emits a row at t0, every output_interval_s
  *  and at every event, and a final row at t_end. stats may be NULL. On failure the ctx names
  *  the time, the mode and the state. */
-int atd_simulate(atd_ctx *ctx, const atd_model *model, double t0, double t_end,
+ATD_API int atd_simulate(atd_ctx *ctx, const atd_model *model, double t0, double t_end,
                  double output_interval_s, double *x, const atd_solver_opts *opts,
                  atd_row_fn row, void *user, atd_solver_stats *stats);
 

@@ -4,6 +4,8 @@
 #ifndef ATDRIVE_STATUS_H
 #define ATDRIVE_STATUS_H
 
+#include "atdrive/export.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -33,9 +35,9 @@ typedef enum atd_status {
 } atd_status;
 
 /** Short text for a status code ("value out of the allowed range"); never NULL. */
-const char *atd_status_string(int status);
+ATD_API const char *atd_status_string(int status);
 /** Name of a status code ("ATD_ERR_RANGE"); never NULL. */
-const char *atd_status_name(int status);
+ATD_API const char *atd_status_name(int status);
 
 #ifdef __cplusplus
 }

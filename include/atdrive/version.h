@@ -4,6 +4,8 @@
 #ifndef ATDRIVE_VERSION_H
 #define ATDRIVE_VERSION_H
 
+#include "atdrive/export.h"
+
 #define ATD_VERSION_MAJOR 0
 #define ATD_VERSION_MINOR 1
 #define ATD_VERSION_PATCH 0
@@ -14,7 +16,7 @@ extern "C" {
 #endif
 
 /** Version of the library actually linked, "MAJOR.MINOR.PATCH". */
-const char *atd_version(void);
+ATD_API const char *atd_version(void);
 
 #ifdef __cplusplus
 }

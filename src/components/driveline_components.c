@@ -25,7 +25,7 @@ void atd_lockup_params_default(atd_lockup_params *p)
 
 static const atd_param_desc lockup_entries[] = {
     ATD_REAL(atd_lockup_params, friction_coeff, "friction_coeff", 1.0, 0.0, 1.0, 1, 0, "-",
-             "kinetic friction coefficient of the facing in ATF (our choice, notes/engine.md 5)"),
+             "kinetic friction coefficient of the facing in ATF (our choice, docs/model.md section 2)"),
     ATD_INT(atd_lockup_params, faces, "faces", 1, 20, "-", "number of friction faces"),
     ATD_REAL(atd_lockup_params, mean_radius_m, "mean_radius_m", 1.0, 0.0, 1.0, 1, 0, "m",
              "mean friction radius (r_o + r_i)/2"),

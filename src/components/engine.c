@@ -1,5 +1,5 @@
 /* Mean-value spark-ignition engine with its ECU (docs/model.md section 3,
- * docs/model-engine.md; derivations in design/notes/engine.md sections 2-4).
+ * docs/model-engine.md; derivations in docs/model-engine.md sections 2-4).
  *
  * Model: Hendricks & Sorenson, "Mean Value Modelling of Spark Ignition Engines", SAE 900616
  * (1990), with the throttle constants of Hendricks et al., SAE 960037 (1996); volumetric and
@@ -125,7 +125,7 @@ static const atd_param_desc engine_entries[] = {
     ENG_REAL(heat_capacity_ratio, "heat_capacity_ratio", 1.0, 1.0, 1.7, 1, 0, "-",
              "ratio of specific heats k of air, sets the choked flow function Psi_max"),
     ENG_REAL(displacement_m3, "displacement_L", 1.0e-3, 0.0, 20.0, 1, 0, "L",
-             "total swept volume V_d (2.0 L class engine, notes/engine.md table 3.3, ours)"),
+             "total swept volume V_d (2.0 L class engine, docs/model-engine.md, ours)"),
     ATD_INT(atd_engine_params, cylinders, "cylinders", 1, 16, "-",
             "number of cylinders n_cyl, sets the injection-to-torque delay (table 3.3)"),
     ENG_REAL(compression_ratio, "compression_ratio", 1.0, 1.0, 25.0, 1, 0, "-",

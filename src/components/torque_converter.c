@@ -1,7 +1,7 @@
 /* Torque converter (Hrovat & Tobler type): parameters, fluid torques, Euler head and losses in
  * both flow directions, the zero-flow quantities of the STUCK flow mode, and steady operating
- * points with the stator one-way clutch. Specification: shared/design/model.md section 1;
- * derivations and checks: shared/design/notes/torque-converter.md.
+ * points with the stator one-way clutch. Specification: docs/model.md section 1;
+ * derivations and checks: the derivation summary in docs/model-converter.md.
  *
  * References:
  *   D. Hrovat, W. E. Tobler, "Bond Graph Modeling and Computer Simulation of Automotive Torque

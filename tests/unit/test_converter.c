@@ -1,8 +1,8 @@
 /* Torque converter component: closed-form stall, coupling point, homogeneity, reverse flow,
- * the steady sweep of notes/torque-converter.md section 8.3, energy identities, the literal
+ * the steady sweep of an independent reference implementation (docs/model-converter.md), energy identities, the literal
  * forward equations, zero-flow limits, parameter validation and every error path.
  *
- * Reference numbers come from shared/design/model.md section 1 and the notes; each check
+ * Reference numbers come from docs/model.md section 1 and the notes; each check
  * states its tolerance, which follows the digits printed there. */
 #include <math.h>
 #include <stdint.h>

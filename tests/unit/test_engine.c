@@ -1,9 +1,9 @@
 /* Engine component tests: throttle functions against Hendricks' values, steady mass balance,
  * fuel-cut drag against its closed form and the notes' table, WOT torque curve against the
- * prototype (notes/engine.md section 7), idle control in an RK4 run written here, idle in
+ * prototype (docs/model-engine.md), idle control in an RK4 run written here, idle in
  * Drive, every ECU mode switch, parameter errors, and the shipped parameter file.
  *
- * Reference numbers are from design/notes/engine.md sections 2.2, 4 and 7; tolerances are
+ * Reference numbers are from docs/model-engine.md sections 2.2, 4 and 7; tolerances are
  * stated at each check. */
 #include <libconfig.h>
 #include <math.h>

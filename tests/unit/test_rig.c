@@ -76,7 +76,7 @@ static void test_rig_open(atd_ctx *ctx)
     /* Breakaway is located where the holding torque reaches the dynamometer's 100 N m: after
      * the quasi-static estimate (T_p*TR0 = 100 N m on the ramp 50 + 25 t, t = 0.1875 s)
      * because the accelerating pump lags the ramp, and before the turbine turns at 0.5 s in
-     * the reference run of notes/torque-converter.md 8.2. */
+     * an independent fixed-step reference run of the same rig (docs/validation.md). */
     size_t ib = rows_event(&r, "turbine_held", 1.0, 0.0, 0);
     ATD_CHECK(ib < r.n);
     if (ib < r.n) {
@@ -104,7 +104,7 @@ static void test_rig_open(atd_ctx *ctx)
     ATD_CHECK_STATUS(atd_tc_steady(&tc, wp, sr * wp, &pt), ATD_OK);
     ATD_CHECK_CLOSE(at(&r, last, "torque_ratio"), pt.torque_ratio, 0.0, 1e-3);
     ATD_CHECK(sr > 0.85 && sr < 0.95);
-    /* The reference run of notes/torque-converter.md 8.2 reaches n_p = 2347 rpm, SR 0.909. */
+    /* The independent reference run reaches n_p = 2347 rpm, SR 0.909. */
     ATD_CHECK_CLOSE(wp * 30.0 / 3.14159265358979323846, 2347.0, 5e-3, 0.0);
     ATD_CHECK(fabs(res.audit.residual_J) <= 1e-6 * res.audit.input_J);
     ATD_CHECK(res.audit.input_J > 1.0e4);
