@@ -153,7 +153,8 @@ static matvar_t *build_struct(atd_mat *m, const char *var, size_t nfields,
                                fields[i], m->final_path);
             break;
         }
-        Mat_VarSetStructFieldByName(st, fields[i], 0, f);
+        /* Field i of a fresh struct is empty, so no previous field is returned to free. */
+        (void)Mat_VarSetStructFieldByIndex(st, i, 0, f);
     }
     if (rc != ATD_OK && st != NULL) {
         Mat_VarFree(st);

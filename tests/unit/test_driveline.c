@@ -247,6 +247,48 @@ static void test_long_mixed_run(atd_ctx *ctx)
     atd_scenario_destroy(s);
 }
 
+static void test_brake_to_stop(atd_ctx *ctx)
+{
+    /* Accelerate, then close the throttle and brake to a stop: the box downshifts on the way,
+     * the vehicle comes to rest and stays held (no chattering at v = 0) while the engine idles
+     * in Drive against the stalled converter. */
+    atd_scenario *s = atd_scenario_create(ctx, ATD_SCENARIO_DRIVELINE);
+    ATD_CHECK(s != NULL);
+    if (!s) {
+        return;
+    }
+    s->duration_s = 60.0;
+    s->output_interval_s = 0.05;
+    atd_profile_free(&s->driveline.throttle_deg);
+    atd_profile_free(&s->driveline.brake_Nm);
+    static double tt[] = {0.0, 3.0, 20.0, 20.0}, tv[] = {0.0, 20.0, 20.0, 0.0};
+    static double bt[] = {0.0, 21.0, 23.0}, bv[] = {0.0, 0.0, 1500.0};
+    atd_profile thr = {4, tt, tv}, brk = {3, bt, bv};
+    ATD_CHECK_STATUS(atd_profile_copy(&s->driveline.throttle_deg, &thr), ATD_OK);
+    ATD_CHECK_STATUS(atd_profile_copy(&s->driveline.brake_Nm, &brk), ATD_OK);
+    rows r = {.skind = ATD_SCENARIO_DRIVELINE};
+    atd_run_result res;
+    ATD_CHECK_STATUS(atd_run_scenario(ctx, s, rows_collect, &r, &res), ATD_OK);
+    if (r.n > 0) {
+        size_t last = r.n - 1;
+        double gear_max = 0.0;
+        for (size_t i = 0; i < r.n; i++) {
+            gear_max = fmax(gear_max, rows_at(&r, i, "gear"));
+        }
+        ATD_CHECK(gear_max >= 3.0);
+        ATD_CHECK(rows_at(&r, last, "gear") == 1.0);
+        ATD_CHECK(rows_at(&r, last, "vehicle_speed_m_s") == 0.0);
+        ATD_CHECK_CLOSE(rows_at(&r, last, "engine_speed_rpm"), 750.0, 0.0, 5.0);
+        ATD_CHECK(rows_at(&r, last, "brake_work_J") > 0.0);
+        printf("brake to stop: %ld state events, residual %.2e\n", res.stats.state_events,
+               fabs(res.audit.residual_J / res.audit.input_J));
+        ATD_CHECK(res.stats.state_events < 60);
+        check_energy("brake to stop", &res);
+    }
+    rows_free(&r);
+    atd_scenario_destroy(s);
+}
+
 int main(void)
 {
     atd_ctx *ctx = atd_ctx_create();
@@ -254,6 +296,7 @@ int main(void)
     test_engine_braking(ctx);
     test_coast_down(ctx);
     test_long_mixed_run(ctx);
+    test_brake_to_stop(ctx);
     atd_ctx_destroy(ctx);
     ATD_TEST_END();
 }

@@ -137,6 +137,15 @@ static void test_rig_lockup(atd_ctx *ctx)
             break;
         }
     }
+    /* Each switch is located on its switching surface: the stator frees where its holding
+     * torque crosses zero, the clutch locks where the slip speed does. */
+    size_t i_free = rows_event(&r, "stator_held", 1.0, 0.0, 0);
+    size_t i_lock = rows_event(&r, "lockup_state", 1.0, 2.0, 0);
+    if (i_free < r.n && i_lock < r.n) {
+        ATD_CHECK_CLOSE(at(&r, i_free - 1, "stator_torque_Nm"), 0.0, 0.0, 1e-6);
+        double slip = at(&r, i_lock - 1, "pump_speed_rad_s") - at(&r, i_lock - 1, "turbine_speed_rad_s");
+        ATD_CHECK_CLOSE(slip, 0.0, 0.0, 1e-6);
+    }
     size_t locked_rows = 0, dip = 0;
     double tr_min_after = INFINITY;
     for (size_t i = 0; i < r.n; i++) {
