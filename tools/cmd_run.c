@@ -1,6 +1,6 @@
-/* atdrive run FILE [--out DIR]: run a scenario, write DIR/<scenario>.csv, print a summary
- * (final state, mode events, solver counters, energy audit). The CSV is written to a
- * temporary file and renamed only when the run completed. */
+/* atdrive run FILE [--out DIR] [--format csv|mat]: run a scenario, write DIR/<scenario>.csv
+ * (or .mat), print a summary (final state, mode events, solver counters, energy audit). The
+ * output is written to a temporary file and renamed only when the run completed. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -11,6 +11,7 @@
 #include "atdrive/status.h"
 #include "cli.h"
 #include "io/csv.h"
+#include "io/report.h"
 
 /* Discrete-state columns whose changes make the event log. */
 static const char *const mode_columns[] = {"stator_held", "flow_mode", "lockup_state",
@@ -20,6 +21,7 @@ static const char *const mode_columns[] = {"stator_held", "flow_mode", "lockup_s
 
 typedef struct run_state {
     atd_csv *csv;
+    atd_table *table; /* rows kept for a .mat file, which is written after the run */
     const atd_var *vars;
     size_t ny;
     int mode_index[N_MODE_COLUMNS];
@@ -49,15 +51,21 @@ static int on_row(void *user, double t, const double *y, size_t ny, atd_row_kind
             }
         }
     }
+    if (s->table != NULL) {
+        return atd_table_append(s->table, t, y, ny, kind);
+    }
     return s->csv ? atd_csv_row(s->csv, y) : 0;
 }
 
 static void run_usage(FILE *f)
 {
-    fprintf(f, "usage: atdrive run FILE [--out DIR] [--quiet]\n\n"
+    fprintf(f, "usage: atdrive run FILE [--out DIR] [--format csv|mat] [--quiet]\n\n"
                "Runs the scenario FILE and writes DIR/<scenario name>.csv (default DIR: .):\n"
                "one row per output interval plus one before and one after every event. Prints\n"
-               "the mode events, the final state, solver counters and the energy audit.\n");
+               "the mode events, the final state, solver counters and the energy audit.\n"
+               "--format mat writes DIR/<scenario name>.mat instead (MATLAB v5): one struct\n"
+               "named after the scenario, one column vector per output, plus event_kind\n"
+               "(0 sample, 1 before an event, 2 after it).\n");
 }
 
 static int find_column(const atd_var *vars, size_t ny, const char *name)
@@ -101,13 +109,20 @@ static void print_summary(const atd_scenario *sc, const atd_run_result *r, const
 int atd_cmd_run(int argc, char **argv)
 {
     const char *file = NULL, *outdir = ".";
-    int quiet = 0;
+    int quiet = 0, mat = 0;
     for (int i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--help") == 0) {
             run_usage(stdout);
             return ATD_EXIT_OK;
         } else if (strcmp(argv[i], "--out") == 0 && i + 1 < argc) {
             outdir = argv[++i];
+        } else if (strcmp(argv[i], "--format") == 0 && i + 1 < argc) {
+            const char *fmt = argv[++i];
+            if (strcmp(fmt, "csv") != 0 && strcmp(fmt, "mat") != 0) {
+                fprintf(stderr, "atdrive run: --format %s: allowed csv or mat\n", fmt);
+                return ATD_EXIT_USAGE;
+            }
+            mat = strcmp(fmt, "mat") == 0;
         } else if (strcmp(argv[i], "--quiet") == 0) {
             quiet = 1;
         } else if (argv[i][0] != '-' && file == NULL) {
@@ -139,15 +154,23 @@ int atd_cmd_run(int argc, char **argv)
         return ATD_EXIT_FAIL;
     }
     char path[4200];
-    snprintf(path, sizeof path, "%s/%s.csv", outdir, sc->name);
+    snprintf(path, sizeof path, "%s/%s.%s", outdir, sc->name, mat ? "mat" : "csv");
     run_state st = {0};
     st.vars = atd_scenario_outputs(sc->kind, &st.ny);
     st.quiet = quiet;
     for (size_t k = 0; k < N_MODE_COLUMNS; k++) {
         st.mode_index[k] = find_column(st.vars, st.ny, mode_columns[k]);
     }
-    st.csv = atd_csv_open(ctx, path, st.vars, st.ny);
-    if (st.csv == NULL) {
+    atd_table table;
+    int opened;
+    if (mat) {
+        opened = atd_table_init(&table, ctx, st.vars, st.ny) == ATD_OK;
+        st.table = opened ? &table : NULL;
+    } else {
+        st.csv = atd_csv_open(ctx, path, st.vars, st.ny);
+        opened = st.csv != NULL;
+    }
+    if (!opened) {
         atd_cli_report(ctx);
         atd_scenario_destroy(sc);
         atd_ctx_destroy(ctx);
@@ -157,7 +180,12 @@ int atd_cmd_run(int argc, char **argv)
     sc->solver.cancel = &atd_cli_interrupted;
     atd_run_result res;
     int rc = atd_run_scenario(ctx, sc, on_row, &st, &res);
-    if (rc == ATD_OK) {
+    if (mat) {
+        if (rc == ATD_OK) {
+            rc = atd_table_save_mat(&table, ctx, path, sc->name);
+        }
+        atd_table_free(&table);
+    } else if (rc == ATD_OK) {
         rc = atd_csv_commit(st.csv);
     } else {
         atd_csv_abort(st.csv);

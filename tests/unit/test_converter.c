@@ -2,7 +2,7 @@
  * the steady sweep of an independent reference implementation (docs/model-converter.md), energy identities, the literal
  * forward equations, zero-flow limits, parameter validation and every error path.
  *
- * Reference numbers come from docs/model.md section 1 and the notes; each check
+ * Reference numbers come from docs/model.md section 1 and docs/reference-values.md; each check
  * states its tolerance, which follows the digits printed there. */
 #include <math.h>
 #include <stdint.h>
@@ -81,7 +81,7 @@ static void test_closed_form(void)
         ATD_CHECK(o.stator_torque_Nm > 0.0);
     }
 
-    /* Stall state for 100 N m (notes section 8.1: 1760.8 rpm, 0.06718 m^3/s, T_s = 82.86 N m). */
+    /* Stall state for 100 N m (reference values C2: 1760.8 rpm, 0.06718 m^3/s, T_s = 82.86 N m). */
     double w_p, Q;
     ATD_CHECK_STATUS(atd_tc_stall_state(&tc, 100.0, &w_p, &Q), ATD_OK);
     ATD_CHECK_CLOSE(w_p / ATD_RPM, 1760.8, 0.0, 0.05);
@@ -153,7 +153,7 @@ static void test_reverse_flow(void)
         ATD_CHECK(o.pump_torque_Nm < 0.0);
         ATD_CHECK(o.stator_held == 0);
         ATD_CHECK_CLOSE(o.torque_ratio, 1.0, 1e-9, 0.0);
-        /* With zero inlet angles the free stator turns at (R_s/R_t)^2 w_p (notes section 5),
+        /* With zero inlet angles the free stator turns at (R_s/R_t)^2 w_p (docs/model-converter.md),
          * and the reverse efficiency is 1/SR. */
         ATD_CHECK_CLOSE(o.stator_speed_rad_s, pow(0.060 / 0.066, 2) * 2000.0 * ATD_RPM, 1e-12, 0.0);
         ATD_CHECK_CLOSE(o.efficiency, 1.0 / srs[i], 1e-9, 0.0);
@@ -169,7 +169,7 @@ static void test_reverse_flow(void)
     }
 }
 
-/* One row of the notes' section 8.3 table: SR, TR, K [rpm/sqrt(N m)], K [rpm/sqrt(lbf ft)],
+/* One row of reference values C5 (docs/reference-values.md): SR, TR, K [rpm/sqrt(N m)], K [rpm/sqrt(lbf ft)],
  * efficiency, Q [m^3/s], stator speed [rpm], T_p and T_t [N m]. */
 typedef struct sweep_row {
     double sr, tr, k_rpm, k_lbf, eta, q, n_s, t_p, t_t;
@@ -197,7 +197,7 @@ static void test_sweep_table(void)
         {1.20, 1.000, 266.2, 310.0, 0.833, -0.0294, 1653, -56.4, 56.4},
     };
     atd_tc tc = make_default();
-    const double lbf_ft = 1.35582; /* N m per lbf ft, as in the notes' unit conversion */
+    const double lbf_ft = 1.35582; /* N m per lbf ft, as in the reference's unit conversion */
     /* Half a unit of the last printed digit, plus a hair for the reference's own rounding. */
     const double slack = 1e-9;
     for (size_t i = 0; i < sizeof rows / sizeof rows[0]; i++) {
@@ -230,7 +230,7 @@ static void test_sweep_table(void)
     ATD_CHECK(steady_at(&tc, 2000.0, 0.999).flow_mode == ATD_FLOW_FORWARD);
     ATD_CHECK(steady_at(&tc, 2000.0, 1.016).flow_mode == ATD_FLOW_REVERSE);
 
-    /* Converter-range efficiency maximum: 0.928 at SR 0.825 (the notes print 3 digits; the
+    /* Converter-range efficiency maximum: 0.928 at SR 0.825 (the reference prints 3 digits; the
      * location of a flat maximum is checked to 0.001). */
     double best = 0.0, best_sr = 0.0;
     for (int i = 0; i <= 20000; i++) {
@@ -351,7 +351,7 @@ static void test_literal_forward(void)
             random_state(w, &Q);
             Q = fabs(Q) + 1e-6;
             double wp = w[0], wt = w[1], ws = w[2], u = Q / A;
-            /* Notes section 3, term for term. */
+            /* The expanded forward-flow equations, term for term. */
             double tp = rho * Q * (Rp * Rp * wp + Rp * u * ap - Rs * Rs * ws - Rs * u * as);
             double tt = rho * Q * (Rt * Rt * wt + Rt * u * at - Rp * Rp * wp - Rp * u * ap);
             double ts = rho * Q * (Rs * Rs * ws + Rs * u * as - Rt * Rt * wt - Rt * u * at);
@@ -360,7 +360,7 @@ static void test_literal_forward(void)
                        rho * u *
                            (wp * (Rp * ap - Rs * as) + wt * (Rt * at - Rp * ap) +
                             ws * (Rs * as - Rt * at));
-            /* Notes section 4. */
+            /* The loss terms. */
             double dvT = Rp * (wp - wt) + u * (ap - bt);
             double dvS = Rt * (wt - ws) + u * (at - bs);
             double dvP = Rs * (ws - wp) + u * (as - bp);
@@ -390,7 +390,7 @@ static void test_literal_forward(void)
         }
     }
 
-    /* Notes section 5: reverse flow with zero inlet angles, term for term. */
+    /* Reverse flow with zero inlet angles, term for term. */
     double rho = tc.p.density_kg_m3;
     double Rp2 = 0.11 * 0.11, Rt2 = 0.066 * 0.066, Rs2 = 0.060 * 0.060;
     for (int n = 0; n < 1000; n++) {
@@ -460,7 +460,7 @@ static void test_zero_flow_limits(void)
 static void test_mass_matrix(void)
 {
     atd_tc tc = make_default();
-    /* Notes section 3: the CR-V mass matrix. */
+    /* Reference values C3: the CR-V mass matrix. */
     ATD_CHECK_CLOSE(tc.mass[0][0], 0.092, 1e-15, 0.0);
     ATD_CHECK_CLOSE(tc.mass[1][1], 0.026, 1e-15, 0.0);
     ATD_CHECK_CLOSE(tc.mass[2][2], 0.012, 1e-15, 0.0);
@@ -478,7 +478,7 @@ static void test_mass_matrix(void)
     for (int i = 0; i < 3; i++) {
         schur -= tc.mass[i][3] * tc.mass[i][3] / tc.mass[i][i];
     }
-    /* The notes print 24004 for 24004.54 (truncated), hence the tolerance of 1. */
+    /* The reference prints 24004 for 24004.54 (truncated), hence the tolerance of 1. */
     ATD_CHECK_CLOSE(schur, 24004.0, 0.0, 1.0);
     ATD_CHECK_CLOSE(tc.a_p, tan(18.01 * ATD_DEG), 1e-15, 0.0);
     ATD_CHECK_CLOSE(tc.a_t, tan(-59.04 * ATD_DEG), 1e-15, 0.0);
@@ -573,7 +573,7 @@ static void test_other_errors(void)
     ATD_CHECK_STATUS(atd_tc_steady(&lossless, 200.0, 0.0, &o), ATD_OK);
     ATD_CHECK(o.flow_m3_s > 0.0);
 
-    /* Turbine and stator angle signs flipped (notes section 8.5): the stator free-wheels even
+    /* Turbine and stator angle signs flipped (a variant the reference tabulates): the stator free-wheels even
      * at stall, so no stall state with a held stator exists; TR = 1. */
     p = tc.p;
     p.turbine_exit_angle_rad = 59.04 * ATD_DEG;

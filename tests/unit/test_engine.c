@@ -1,10 +1,10 @@
 /* Engine component tests: throttle functions against Hendricks' values, steady mass balance,
- * fuel-cut drag against its closed form and the notes' table, WOT torque curve against the
- * prototype (docs/model-engine.md), idle control in an RK4 run written here, idle in
- * Drive, every ECU mode switch, parameter errors, and the shipped parameter file.
+ * fuel-cut drag against its closed form and the reference table, the WOT torque curve against
+ * the reference implementation, idle control in an RK4 run written here, idle in Drive,
+ * every ECU mode switch, parameter errors, and the shipped parameter file.
  *
- * Reference numbers are from docs/model-engine.md sections 2.2, 4 and 7; tolerances are
- * stated at each check. */
+ * Reference numbers are from docs/reference-values.md (E1-E5); tolerances are stated at each
+ * check. */
 #include <libconfig.h>
 #include <math.h>
 #include <stdio.h>
@@ -49,12 +49,12 @@ static void test_throttle_functions(void)
 {
     atd_engine eng = make_engine();
     const atd_engine_params *p = &eng.p;
-    /* m_at1 = C_d A Psi_max / sqrt(R) = 8.54e-5 and 501 g/s choked full-open (notes 2.2). */
+    /* m_at1 = C_d A Psi_max / sqrt(R) = 8.54e-5 and 501 g/s choked full-open (reference values E1). */
     ATD_CHECK_CLOSE(eng.m_at1, 8.54e-5, 1e-3, 0.0);
     double open_flow = eng.m_at1 * p->ambient_pressure_Pa / sqrt(p->ambient_temperature_K);
     ATD_CHECK_CLOSE(open_flow, 0.501, 2e-3, 0.0);
 
-    /* beta1 from the choked flow (beta2 = 1 at 0.2 bar), values of notes 2.2 to their last
+    /* beta1 from the choked flow (beta2 = 1 at 0.2 bar), values of reference E1 to their last
      * printed digit. */
     const double p_choked = 0.2 * ATD_BAR;
     const double angle[] = {0.0, 10.0, 20.0, 45.0, 90.0};
@@ -185,7 +185,7 @@ static void test_steady_mass_balance(void)
 }
 
 /* Closed throttle, fuel cut, steady: T = -(FMEP + p_ex - p_m) V_d/(4 pi) to 1e-9, and the
- * notes' table 4 values (valve shut / dash-pot 0.4) to +-1 N m, p_m to +-3 %. */
+ * reference E2 values (valve shut / dash-pot 0.4) to +-1 N m, p_m to +-3 %. */
 static void test_fuel_cut_drag(void)
 {
     atd_engine eng = make_engine();
@@ -219,7 +219,7 @@ static void test_fuel_cut_drag(void)
 }
 
 /* WOT, lambda = 1, steady: peak 180-200 N m at 3500-4000 rpm; every point within 2 % of the
- * prototype table (notes 7). */
+ * reference table (reference values E3). */
 static void test_wot_curve(void)
 {
     atd_engine eng = make_engine();
@@ -255,12 +255,12 @@ static void test_wot_curve(void)
 typedef enum load_kind {
     LOAD_NONE = 0,  /* neutral: nothing on the crank but the pump inertia */
     LOAD_STALL = 1, /* converter at stall: (w/K)^2 */
-    LOAD_FAN = 2    /* notes 7 transient: 70 N m (n/3000 rpm)^2 */
+    LOAD_FAN = 2    /* reference E5 transient: 70 N m (n/3000 rpm)^2 */
 } load_kind;
 
 typedef enum throttle_kind {
     THROTTLE_CLOSED = 0, /* 0 deg throughout */
-    THROTTLE_SNAP = 1    /* notes 7: 0 -> 45 deg over 1-6 s, held, snapped shut at 12 s */
+    THROTTLE_SNAP = 1    /* reference E5: 0 -> 45 deg over 1-6 s, held, snapped shut at 12 s */
 } throttle_kind;
 
 typedef struct crank_rig {
@@ -459,8 +459,8 @@ static void test_idle(void)
 }
 
 /* Idle in Drive against the converter stall load (18.1 N m at 750 rpm with K = 18.44):
- * valve 0.38 and p_m 0.33 bar (notes 4), +-15 %; neutral idle valve 0.10 and p_m 0.225 bar
- * (notes 7), +-15 %. */
+ * valve 0.38 and p_m 0.33 bar (reference values E4), +-15 %; neutral idle valve 0.10 and p_m 0.225 bar
+ * (reference values E3), +-15 %. */
 static void test_idle_drive(void)
 {
     atd_engine eng = make_engine();
@@ -499,10 +499,10 @@ static void test_idle_drive(void)
     atd_ctx_destroy(ctx);
 }
 
-/* The notes' section 7 transient on a fan load: ramp to 45 deg, hold, snap shut at 12 s.
+/* The reference E5 transient on a fan load: ramp to 45 deg, hold, snap shut at 12 s.
  * The whole ECU chain runs: throttle open (valve frozen), snap (fuel cut, dash-pot reset),
  * misfire as the film dries, fuel resumes at 1200 rpm, saturated then linear idle control.
- * Prototype (notes 7, transport delay and conditional integration instead of our lag and
+ * Reference (a transport delay and conditional integration instead of our lag and
  * back-calculation): 4480 rpm, cut 1.75 s, torque down to -40.8 N m, undershoot 731 rpm,
  * 40.1 g of fuel in 20 s. */
 static void test_snap_shut(void)

@@ -76,7 +76,7 @@ static void test_rig_open(atd_ctx *ctx)
     /* Breakaway is located where the holding torque reaches the dynamometer's 100 N m: after
      * the quasi-static estimate (T_p*TR0 = 100 N m on the ramp 50 + 25 t, t = 0.1875 s)
      * because the accelerating pump lags the ramp, and before the turbine turns at 0.5 s in
-     * an independent fixed-step reference run of the same rig (docs/validation.md). */
+     * the independent reference run (docs/reference-values.md, C4). */
     size_t ib = rows_event(&r, "turbine_held", 1.0, 0.0, 0);
     ATD_CHECK(ib < r.n);
     if (ib < r.n) {

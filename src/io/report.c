@@ -1,0 +1,409 @@
+/* In-memory run tables and the HTML page writer of src/io/report.h. */
+#define _POSIX_C_SOURCE 200809L
+
+#include <errno.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "atdrive/status.h"
+#include "io/matfile.h"
+#include "io/report.h"
+
+#define TABLE_INITIAL_ROWS 4096
+#define HTML_SUFFIX ".partial-XXXXXX"
+/* Longest formatted text of one atd_html_text/atd_html_elem call. */
+#define HTML_TEXT_MAX 4096
+
+int atd_table_init(atd_table *t, atd_ctx *ctx, const atd_var *cols, size_t ncols)
+{
+    memset(t, 0, sizeof *t);
+    t->ctx = ctx;
+    t->cols = cols;
+    t->ncols = ncols;
+    t->col = calloc(ncols > 0 ? ncols : 1, sizeof *t->col);
+    if (t->col == NULL) {
+        return atd_ctx_error(ctx, ATD_ERR_NOMEM, "out of memory for a table of %zu columns",
+                             ncols);
+    }
+    return ATD_OK;
+}
+
+void atd_table_free(atd_table *t)
+{
+    if (t == NULL) {
+        return;
+    }
+    for (size_t c = 0; t->col != NULL && c < t->ncols; c++) {
+        free(t->col[c]);
+    }
+    free(t->col);
+    free(t->kind);
+    memset(t, 0, sizeof *t);
+}
+
+/* Doubles the capacity of every column. A column that could not grow keeps its old block,
+ * so the table stays consistent (and freeable) after a failure. */
+static int table_grow(atd_table *t)
+{
+    size_t cap = t->cap ? 2 * t->cap : TABLE_INITIAL_ROWS;
+    double *k = realloc(t->kind, cap * sizeof *k);
+    if (k == NULL) {
+        return ATD_ERR_NOMEM;
+    }
+    t->kind = k;
+    for (size_t c = 0; c < t->ncols; c++) {
+        double *v = realloc(t->col[c], cap * sizeof *v);
+        if (v == NULL) {
+            return ATD_ERR_NOMEM;
+        }
+        t->col[c] = v;
+    }
+    t->cap = cap;
+    return ATD_OK;
+}
+
+int atd_table_append(void *user, double t, const double *y, size_t ny, atd_row_kind kind)
+{
+    atd_table *tab = user;
+    (void)t;
+    if (ny != tab->ncols) {
+        return atd_ctx_error(tab->ctx, ATD_ERR_INVALID,
+                             "table: a row of %zu values for %zu columns", ny, tab->ncols);
+    }
+    if (tab->nrows == tab->cap && table_grow(tab) != ATD_OK) {
+        return atd_ctx_error(tab->ctx, ATD_ERR_NOMEM, "out of memory keeping %zu output rows",
+                             tab->nrows + 1);
+    }
+    for (size_t c = 0; c < ny; c++) {
+        tab->col[c][tab->nrows] = y[c];
+    }
+    tab->kind[tab->nrows] = (double)kind;
+    tab->nrows++;
+    return ATD_OK;
+}
+
+int atd_table_column(const atd_table *t, const char *name)
+{
+    for (size_t c = 0; c < t->ncols; c++) {
+        if (t->cols[c].name != NULL && strcmp(t->cols[c].name, name) == 0) {
+            return (int)c;
+        }
+    }
+    return -1;
+}
+
+const double *atd_table_values(const atd_table *t, const char *name)
+{
+    int c = atd_table_column(t, name);
+    return c >= 0 ? t->col[c] : NULL;
+}
+
+int atd_table_save_mat(const atd_table *t, atd_ctx *ctx, const char *path, const char *name)
+{
+    size_t n = t->ncols + 1;
+    const char **names = malloc(n * sizeof *names);
+    double **cols = malloc(n * sizeof *cols);
+    if (names == NULL || cols == NULL) {
+        free(names);
+        free(cols);
+        return atd_ctx_error(ctx, ATD_ERR_NOMEM, "out of memory writing '%s'", path);
+    }
+    for (size_t c = 0; c < t->ncols; c++) {
+        names[c] = t->cols[c].name;
+        cols[c] = t->col[c];
+    }
+    names[t->ncols] = "event_kind";
+    cols[t->ncols] = t->kind;
+    int rc = ATD_OK;
+    atd_mat *m = atd_mat_open(ctx, path);
+    if (m == NULL) {
+        rc = atd_ctx_status(ctx);
+    } else {
+        rc = atd_mat_add_struct(m, name, n, names, cols, t->nrows);
+        if (rc == ATD_OK) {
+            rc = atd_mat_commit(m);
+        } else {
+            atd_mat_abort(m);
+        }
+    }
+    free(names);
+    free(cols);
+    return rc;
+}
+
+struct atd_html {
+    atd_ctx *ctx;
+    FILE *f;
+    char *final_path;
+    char *tmp_path;
+    char **refs;
+    size_t nrefs, cap_refs;
+    int status; /* first error, ATD_OK while none */
+};
+
+static void html_free(atd_html *h)
+{
+    for (size_t i = 0; i < h->nrefs; i++) {
+        free(h->refs[i]);
+    }
+    free(h->refs);
+    free(h->final_path);
+    free(h->tmp_path);
+    free(h);
+}
+
+/* Records the first failure; later calls do nothing once the page is broken. */
+static void html_fail(atd_html *h, int status, const char *what)
+{
+    if (h->status == ATD_OK) {
+        h->status = atd_ctx_error(h->ctx, status, "report '%s': %s", h->final_path, what);
+    }
+}
+
+static void put(atd_html *h, const char *s)
+{
+    if (h->status == ATD_OK && fputs(s, h->f) < 0) {
+        html_fail(h, ATD_ERR_IO, strerror(errno));
+    }
+}
+
+static void put_escaped(atd_html *h, const char *s)
+{
+    for (const char *c = s; *c && h->status == ATD_OK; c++) {
+        const char *e = NULL;
+        switch (*c) {
+        case '&': e = "&amp;"; break;
+        case '<': e = "&lt;"; break;
+        case '>': e = "&gt;"; break;
+        case '"': e = "&quot;"; break;
+        case '\'': e = "&#39;"; break;
+        default: break;
+        }
+        if (e != NULL) {
+            put(h, e);
+        } else if (fputc(*c, h->f) == EOF) {
+            html_fail(h, ATD_ERR_IO, strerror(errno));
+        }
+    }
+}
+
+atd_html *atd_html_open(atd_ctx *ctx, const char *final_path, const char *title,
+                        const char *css)
+{
+    if (final_path == NULL || final_path[0] == '\0') {
+        atd_ctx_error(ctx, ATD_ERR_INVALID, "atd_html_open: needs an output path");
+        return NULL;
+    }
+    atd_html *h = calloc(1, sizeof *h);
+    size_t len = strlen(final_path);
+    if (h != NULL) {
+        h->final_path = malloc(len + 1);
+        h->tmp_path = malloc(len + sizeof HTML_SUFFIX);
+    }
+    if (h == NULL || h->final_path == NULL || h->tmp_path == NULL) {
+        if (h != NULL) {
+            html_free(h);
+        }
+        atd_ctx_error(ctx, ATD_ERR_NOMEM, "out of memory opening '%s'", final_path);
+        return NULL;
+    }
+    h->ctx = ctx;
+    memcpy(h->final_path, final_path, len + 1);
+    memcpy(h->tmp_path, final_path, len);
+    memcpy(h->tmp_path + len, HTML_SUFFIX, sizeof HTML_SUFFIX);
+    int fd = mkstemp(h->tmp_path);
+    if (fd >= 0) {
+        /* The page is an ordinary result, readable by everyone. */
+        (void)fchmod(fd, S_IRUSR | S_IWUSR | S_IRGRP | S_IROTH);
+        h->f = fdopen(fd, "w");
+        if (h->f == NULL) {
+            close(fd);
+            unlink(h->tmp_path);
+        }
+    }
+    if (h->f == NULL) {
+        atd_ctx_error(ctx, ATD_ERR_IO, "cannot create report '%s' (temporary '%s'): %s",
+                      final_path, h->tmp_path, strerror(errno));
+        html_free(h);
+        return NULL;
+    }
+    put(h, "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>");
+    put_escaped(h, title ? title : "");
+    put(h, "</title>\n");
+    if (css != NULL) {
+        put(h, "<style>\n");
+        put(h, css);
+        put(h, "</style>\n");
+    }
+    put(h, "</head>\n<body>\n");
+    return h;
+}
+
+void atd_html_raw(atd_html *h, const char *markup)
+{
+    put(h, markup);
+}
+
+static void put_formatted(atd_html *h, const char *fmt, va_list ap)
+{
+    char buf[HTML_TEXT_MAX];
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    put_escaped(h, buf);
+}
+
+void atd_html_text(atd_html *h, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    put_formatted(h, fmt, ap);
+    va_end(ap);
+}
+
+void atd_html_elem(atd_html *h, const char *tag, const char *fmt, ...)
+{
+    put(h, "<");
+    put(h, tag);
+    put(h, ">");
+    va_list ap;
+    va_start(ap, fmt);
+    put_formatted(h, fmt, ap);
+    va_end(ap);
+    put(h, "</");
+    put(h, tag);
+    put(h, ">\n");
+}
+
+void atd_html_row(atd_html *h, int header, size_t n, const char *const *cells)
+{
+    const char *open = header ? "<th>" : "<td>", *close = header ? "</th>" : "</td>";
+    put(h, "<tr>");
+    for (size_t i = 0; i < n; i++) {
+        put(h, open);
+        put_escaped(h, cells[i] ? cells[i] : "");
+        put(h, close);
+    }
+    put(h, "</tr>\n");
+}
+
+/* Accepts a relative reference inside the page's folder and remembers it for commit. */
+static int add_ref(atd_html *h, const char *file)
+{
+    if (h->status != ATD_OK) {
+        return -1;
+    }
+    if (file == NULL || file[0] == '\0' || file[0] == '/' || strstr(file, "..") != NULL ||
+        strpbrk(file, "\"<>&") != NULL) {
+        html_fail(h, ATD_ERR_INVALID, "references must be plain relative file names");
+        return -1;
+    }
+    if (h->nrefs == h->cap_refs) {
+        size_t cap = h->cap_refs ? 2 * h->cap_refs : 32;
+        char **r = realloc(h->refs, cap * sizeof *r);
+        if (r == NULL) {
+            html_fail(h, ATD_ERR_NOMEM, "out of memory");
+            return -1;
+        }
+        h->refs = r;
+        h->cap_refs = cap;
+    }
+    size_t len = strlen(file);
+    h->refs[h->nrefs] = malloc(len + 1);
+    if (h->refs[h->nrefs] == NULL) {
+        html_fail(h, ATD_ERR_NOMEM, "out of memory");
+        return -1;
+    }
+    memcpy(h->refs[h->nrefs++], file, len + 1);
+    return 0;
+}
+
+void atd_html_image(atd_html *h, const char *file, const char *alt, int width_px)
+{
+    if (add_ref(h, file) != 0) {
+        return;
+    }
+    char width[48] = "";
+    if (width_px > 0) {
+        snprintf(width, sizeof width, " width=\"%d\"", width_px);
+    }
+    put(h, "<img src=\"");
+    put(h, file);
+    put(h, "\"");
+    put(h, width);
+    put(h, " alt=\"");
+    put_escaped(h, alt ? alt : "");
+    put(h, "\">");
+}
+
+void atd_html_link(atd_html *h, const char *file, const char *text)
+{
+    if (add_ref(h, file) != 0) {
+        return;
+    }
+    put(h, "<a href=\"");
+    put(h, file);
+    put(h, "\">");
+    put_escaped(h, text ? text : file);
+    put(h, "</a>");
+}
+
+/* Every recorded reference must be a regular file in the folder of the final page. */
+static void check_refs(atd_html *h)
+{
+    const char *slash = strrchr(h->final_path, '/');
+    size_t dirlen = slash ? (size_t)(slash - h->final_path) + 1 : 0;
+    for (size_t i = 0; i < h->nrefs && h->status == ATD_OK; i++) {
+        size_t len = dirlen + strlen(h->refs[i]) + 1;
+        char *p = malloc(len);
+        if (p == NULL) {
+            html_fail(h, ATD_ERR_NOMEM, "out of memory");
+            return;
+        }
+        memcpy(p, h->final_path, dirlen);
+        memcpy(p + dirlen, h->refs[i], len - dirlen);
+        struct stat st;
+        if (stat(p, &st) != 0 || !S_ISREG(st.st_mode)) {
+            char what[1200];
+            snprintf(what, sizeof what, "it references '%s', which does not exist", p);
+            html_fail(h, ATD_ERR_IO, what);
+        }
+        free(p);
+    }
+}
+
+int atd_html_commit(atd_html *h)
+{
+    if (h == NULL) {
+        return ATD_ERR_INVALID;
+    }
+    put(h, "</body>\n</html>\n");
+    check_refs(h);
+    if (fflush(h->f) != 0 && h->status == ATD_OK) {
+        html_fail(h, ATD_ERR_IO, strerror(errno));
+    }
+    if (fclose(h->f) != 0 && h->status == ATD_OK) {
+        html_fail(h, ATD_ERR_IO, strerror(errno));
+    }
+    if (h->status == ATD_OK && rename(h->tmp_path, h->final_path) != 0) {
+        html_fail(h, ATD_ERR_IO, strerror(errno));
+    }
+    int rc = h->status;
+    if (rc != ATD_OK) {
+        unlink(h->tmp_path);
+    }
+    html_free(h);
+    return rc;
+}
+
+void atd_html_abort(atd_html *h)
+{
+    if (h == NULL) {
+        return;
+    }
+    fclose(h->f);
+    unlink(h->tmp_path);
+    html_free(h);
+}
