@@ -14,6 +14,7 @@ endif()
 option(ATD_WERROR "Treat warnings as errors" OFF)
 option(ATD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(ATD_BUILD_TESTS "Build the test suite" ON)
+option(ATD_FUZZ "Build the libFuzzer harnesses of fuzz/ (clang; use with ATD_SANITIZE)" OFF)
 
 include(GNUInstallDirs)
 include(CTest)
@@ -26,6 +27,13 @@ endif()
 if(ATD_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(ATD_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "ATD_FUZZ needs clang (libFuzzer): configure with CC=clang")
+  endif()
+  # Coverage feedback for libFuzzer in everything built here; the harnesses add the driver.
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 # Dependencies: Debian's SUNDIALS (CVODE), libconfig, PLplot, libmatio.
@@ -83,6 +91,9 @@ target_link_libraries(atdrive_cli PRIVATE atdrive_static)
 target_compile_definitions(atdrive_cli PRIVATE
   ATD_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/scenarios")
 
+if(ATD_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 if(ATD_BUILD_TESTS AND BUILD_TESTING)
   add_subdirectory(tests)
   add_subdirectory(bench)

@@ -3,13 +3,16 @@
 # Run as root (or through sudo). Idempotent: apt-get skips what is already installed.
 set -eu
 
+# The figures are drawn by PLplot's cairo driver in DejaVu Sans (their layout assumes its
+# metrics); the test suite, built by default, decodes the PNGs it checks with libpng.
 packages="build-essential cmake pkg-config libsundials-dev libconfig-dev libplplot-dev
-plplot-driver-cairo libmatio-dev"
+plplot-driver-cairo libmatio-dev fonts-dejavu-core libpng-dev"
 
-# Optional groups: "test" adds what the test suite's checks use beyond the build.
+# Optional groups: "test" adds what the test suite's checks use beyond the build: headless
+# Chromium renders report.html (the test fails in CI without it).
 for group in "$@"; do
     case "$group" in
-        test) packages="$packages" ;;
+        test) packages="$packages chromium" ;;
         *) echo "install-deps.sh: unknown group '$group' (known: test)" >&2; exit 2 ;;
     esac
 done

@@ -7,8 +7,5 @@ cd "$here"
 sh scripts/install-deps.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
 cmake --build build -j"$(nproc)"
-mkdir -p paper
-for f in scenarios/fig*.cfg; do
-    ./build/atdrive run "$f" --out paper --quiet
-done
-echo "results in $here/paper/"
+./build/atdrive paper --out paper
+echo "results in $here/paper/ (open paper/report.html)"

@@ -22,3 +22,19 @@ foreach(script ${ATD_CLI_TESTS})
            COMMAND sh ${script} $<TARGET_FILE:atdrive_cli> ${PROJECT_SOURCE_DIR}
                    ${CMAKE_CURRENT_BINARY_DIR}/cli_${name})
 endforeach()
+
+# Valgrind memcheck of the paper scenarios. Not in a sanitizer build: valgrind cannot run
+# AddressSanitizer binaries, and that build checks the same by itself.
+if(NOT ATD_SANITIZE)
+  add_test(NAME memcheck_paper
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/memcheck.sh $<TARGET_FILE:atdrive_cli>
+                   ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/memcheck_paper)
+endif()
+
+# In the sanitizer build every test (and every CLI it starts) runs with LeakSanitizer's
+# suppressions for the third-party leaks listed in lsan.supp, and UBSan prints a stack.
+if(ATD_SANITIZE)
+  get_property(atd_all_tests DIRECTORY PROPERTY TESTS)
+  set_tests_properties(${atd_all_tests} PROPERTIES ENVIRONMENT
+    "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp:print_suppressions=0;UBSAN_OPTIONS=print_stacktrace=1")
+endif()

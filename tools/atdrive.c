@@ -16,6 +16,8 @@ static void usage(FILE *f)
             "  run FILE [--out DIR]      run a scenario, write DIR/<scenario>.csv, print a summary\n"
             "  map [OPTIONS]             steady-state converter characteristic table\n"
             "  check FILE                validate a scenario or parameter file without running it\n"
+            "  paper [--out DIR]         run every experiment of the paper: data, figures, report\n"
+            "  plot CSV --x COL --y COLS draw columns of a run's CSV as PNG or SVG\n"
             "\n"
             "  atdrive COMMAND --help    options of one command\n"
             "  atdrive --version         version\n",
@@ -46,7 +48,15 @@ int main(int argc, char **argv)
     if (strcmp(cmd, "check") == 0) {
         return atd_cmd_check(argc - 1, argv + 1);
     }
-    fprintf(stderr, "atdrive: unknown command '%s' (commands: run, map, check; see atdrive --help)\n",
+    if (strcmp(cmd, "paper") == 0) {
+        return atd_cmd_paper(argc - 1, argv + 1);
+    }
+    if (strcmp(cmd, "plot") == 0) {
+        return atd_cmd_plot(argc - 1, argv + 1);
+    }
+    fprintf(stderr,
+            "atdrive: unknown command '%s' (commands: run, map, check, paper, plot; see atdrive "
+            "--help)\n",
             cmd);
     return ATD_EXIT_USAGE;
 }

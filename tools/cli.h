@@ -26,4 +26,14 @@ int atd_cmd_run(int argc, char **argv);
 int atd_cmd_map(int argc, char **argv);
 int atd_cmd_check(int argc, char **argv);
 
+/* The same commands stopped once their arguments are parsed and checked: they print what a
+ * bad usage or --help prints and return its exit status, or ATD_CLI_ARGS_OK when the command
+ * would go on; they read, write and run nothing (the argument fuzzer, fuzz/fuzz_cli.c). */
+enum { ATD_CLI_ARGS_OK = -1 };
+int atd_cmd_run_parse_only(int argc, char **argv);
+int atd_cmd_map_parse_only(int argc, char **argv);
+int atd_cmd_check_parse_only(int argc, char **argv);
+int atd_cmd_paper(int argc, char **argv);
+int atd_cmd_plot(int argc, char **argv);
+
 #endif

@@ -6,7 +6,7 @@
 #include "atdrive/status.h"
 #include "cli.h"
 
-int atd_cmd_check(int argc, char **argv)
+static int check_command(int argc, char **argv, int parse_only)
 {
     const char *file = NULL;
     for (int i = 1; i < argc; i++) {
@@ -27,6 +27,9 @@ int atd_cmd_check(int argc, char **argv)
         fprintf(stderr, "atdrive check: missing FILE (usage: atdrive check FILE)\n");
         return ATD_EXIT_USAGE;
     }
+    if (parse_only) {
+        return ATD_CLI_ARGS_OK;
+    }
     atd_ctx *ctx = atd_ctx_create();
     if (ctx == NULL) {
         fprintf(stderr, "atdrive: out of memory\n");
@@ -41,4 +44,14 @@ int atd_cmd_check(int argc, char **argv)
     }
     atd_ctx_destroy(ctx);
     return rc == ATD_OK ? ATD_EXIT_OK : ATD_EXIT_FAIL;
+}
+
+int atd_cmd_check(int argc, char **argv)
+{
+    return check_command(argc, argv, 0);
+}
+
+int atd_cmd_check_parse_only(int argc, char **argv)
+{
+    return check_command(argc, argv, 1);
 }

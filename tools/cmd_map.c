@@ -47,11 +47,12 @@ static void print_row(FILE *f, const double *y)
     fputc('\n', f);
 }
 
-int atd_cmd_map(int argc, char **argv)
+static int map_command(int argc, char **argv, int parse_only)
 {
     const char *params = NULL, *out = NULL;
     double rpm = 2000.0, sr_min = 0.0, sr_max = 2.0, sr_step = 0.01;
-    for (int i = 1; i < argc; i++) {
+    /* Every option takes a value (--help ends the parsing). */
+    for (int i = 1; i < argc; i += 2) {
         const char *a = argv[i];
         const char *val = i + 1 < argc ? argv[i + 1] : NULL;
         int bad = 0;
@@ -78,7 +79,6 @@ int atd_cmd_map(int argc, char **argv)
         if (bad) {
             return ATD_EXIT_USAGE;
         }
-        i++;
     }
     if (!(sr_max >= sr_min)) {
         fprintf(stderr, "atdrive map: --sr-max %g must not be below --sr-min %g\n", sr_max, sr_min);
@@ -89,6 +89,9 @@ int atd_cmd_map(int argc, char **argv)
         fprintf(stderr, "atdrive map: %.0f points requested; at most 1e7 allowed (raise --sr-step)\n",
                 npoints);
         return ATD_EXIT_USAGE;
+    }
+    if (parse_only) {
+        return ATD_CLI_ARGS_OK;
     }
     atd_ctx *ctx = atd_ctx_create();
     if (ctx == NULL) {
@@ -123,9 +126,16 @@ int atd_cmd_map(int argc, char **argv)
         }
         putchar('\n');
     }
+    /* Up to 1e7 points take seconds: an interrupt must still remove the temporary file. */
+    atd_cli_install_signal_handlers();
     double wp = rpm * 3.14159265358979323846 / 30.0;
     for (long k = 0; k < (long)npoints && rc == ATD_OK; k++) {
         double sr = sr_min + (double)k * sr_step;
+        if (atd_cli_interrupted) {
+            rc = atd_ctx_error(ctx, ATD_ERR_INTERRUPTED, "map: interrupted at speed ratio %.6g",
+                               sr);
+            break;
+        }
         atd_tc_steady_point pt;
         rc = atd_tc_steady(&tc, wp, sr * wp, &pt);
         if (rc != ATD_OK) {
@@ -152,7 +162,20 @@ int atd_cmd_map(int argc, char **argv)
     }
     if (rc != ATD_OK) {
         atd_cli_report(ctx);
+        if (out) {
+            fprintf(stderr, "atdrive: no output written (%s not created)\n", out);
+        }
     }
     atd_ctx_destroy(ctx);
     return rc == ATD_OK ? ATD_EXIT_OK : ATD_EXIT_FAIL;
+}
+
+int atd_cmd_map(int argc, char **argv)
+{
+    return map_command(argc, argv, 0);
+}
+
+int atd_cmd_map_parse_only(int argc, char **argv)
+{
+    return map_command(argc, argv, 1);
 }

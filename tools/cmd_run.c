@@ -106,7 +106,7 @@ static void print_summary(const atd_scenario *sc, const atd_run_result *r, const
     printf("\n  energy residual %.3g J (%.2e of the input)\n", r->audit.residual_J, rel);
 }
 
-int atd_cmd_run(int argc, char **argv)
+static int run_command(int argc, char **argv, int parse_only)
 {
     const char *file = NULL, *outdir = ".";
     int quiet = 0, mat = 0;
@@ -138,6 +138,9 @@ int atd_cmd_run(int argc, char **argv)
         run_usage(stderr);
         return ATD_EXIT_USAGE;
     }
+    if (parse_only) {
+        return ATD_CLI_ARGS_OK;
+    }
     atd_ctx *ctx = atd_ctx_create();
     if (ctx == NULL) {
         return ATD_EXIT_FAIL;
@@ -161,6 +164,9 @@ int atd_cmd_run(int argc, char **argv)
     for (size_t k = 0; k < N_MODE_COLUMNS; k++) {
         st.mode_index[k] = find_column(st.vars, st.ny, mode_columns[k]);
     }
+    /* The handler comes before the temporary output file, so that an interrupt can only
+     * end the run through its cleanup. */
+    atd_cli_install_signal_handlers();
     atd_table table;
     int opened;
     if (mat) {
@@ -176,7 +182,6 @@ int atd_cmd_run(int argc, char **argv)
         atd_ctx_destroy(ctx);
         return ATD_EXIT_FAIL;
     }
-    atd_cli_install_signal_handlers();
     sc->solver.cancel = &atd_cli_interrupted;
     atd_run_result res;
     int rc = atd_run_scenario(ctx, sc, on_row, &st, &res);
@@ -200,4 +205,14 @@ int atd_cmd_run(int argc, char **argv)
     atd_scenario_destroy(sc);
     atd_ctx_destroy(ctx);
     return rc == ATD_OK ? ATD_EXIT_OK : ATD_EXIT_FAIL;
+}
+
+int atd_cmd_run(int argc, char **argv)
+{
+    return run_command(argc, argv, 0);
+}
+
+int atd_cmd_run_parse_only(int argc, char **argv)
+{
+    return run_command(argc, argv, 1);
 }

@@ -26,6 +26,12 @@ ATD_API int atd_ctx_error(atd_ctx *ctx, int status, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)))
 #endif
     ;
+#if defined(__clang_analyzer__) && !defined(ATD_CONTEXT_IMPLEMENTATION)
+/* For the static analyser, which cannot see into another file: the call's value is its status
+ * argument (as the definition guarantees), so that `return atd_ctx_error(...)` is known to be
+ * an error on the paths it analyses. Ordinary compilation never sees this. */
+#define atd_ctx_error(ctx, status, ...) (atd_ctx_error((ctx), (status), __VA_ARGS__), (status))
+#endif
 /** Prepends context ("while loading X: ") to the current message. Returns the status kept. */
 ATD_API int atd_ctx_prefix(atd_ctx *ctx, const char *fmt, ...)
 #if defined(__GNUC__)

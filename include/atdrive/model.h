@@ -64,6 +64,12 @@ typedef struct atd_model_ops {
     int (*energy_audit)(void *self, double t, const double *x, atd_energy_audit *audit);
     /** Human-readable mode description for error messages ("stator held, flow forward"). */
     void (*describe_mode)(void *self, char *buf, size_t len);
+    /** Optional Jacobian of derivatives at (t, x) in the current modes: jac[i*nx + j] =
+     *  d(dx_i/dt)/dx_j (row-major, nx*nx), given dxdt = derivatives(t, x). Analytic or by the
+     *  model's own difference quotients; a derivative that does not depend on a state must
+     *  give an exact 0, which lets implicit solvers split their Newton systems. NULL: solvers
+     *  that need it form difference quotients of derivatives. Must not allocate. */
+    int (*jacobian)(void *self, double t, const double *x, const double *dxdt, double *jac);
 } atd_model_ops;
 
 /** A model instance as the solvers see it. The assembly that owns it fills every field. */

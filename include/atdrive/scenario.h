@@ -52,8 +52,13 @@ typedef enum atd_rig_start {
 typedef enum atd_lockup_trigger {
     ATD_LOCKUP_NEVER = 0,       /**< clutch never commanded */
     ATD_LOCKUP_AT_SPEED_RATIO = 1, /**< commanded when SR first reaches speed_ratio */
-    ATD_LOCKUP_AT_TIME = 2      /**< commanded at time_s */
+    ATD_LOCKUP_AT_TIME = 2,     /**< commanded at time_s */
+    ATD_LOCKUP_BY_COMMAND = 3   /**< commanded and released by the lockup_command profile */
 } atd_lockup_trigger;
+
+/** Lock-up command profile values (ATD_LOCKUP_BY_COMMAND). */
+#define ATD_LOCKUP_RELEASED 0.0
+#define ATD_LOCKUP_COMMANDED 1.0
 
 /** Dynamometer rig: pump-side torque source, turbine-side absorbing dynamometer. */
 typedef struct atd_rig_def {
@@ -65,6 +70,9 @@ typedef struct atd_rig_def {
     atd_lockup_trigger lockup_trigger;
     double lockup_speed_ratio;     /**< SR that commands the clutch [-] */
     double lockup_time_s;          /**< time that commands the clutch [s] */
+    atd_profile lockup_command;    /**< ATD_LOCKUP_BY_COMMAND: ATD_LOCKUP_COMMANDED from a
+                                        breakpoint on, ATD_LOCKUP_RELEASED otherwise (steps);
+                                        every new command restarts the capacity ramp */
     atd_rig_start start;
     double initial_pump_speed_rad_s;    /**< START_STATE only */
     double initial_turbine_speed_rad_s; /**< START_STATE only */

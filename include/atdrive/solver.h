@@ -1,6 +1,6 @@
-/* Driving a model (atdrive/model.h) through time with SUNDIALS CVODE (BDF, dense direct
- * linear solver, root finding for state events, stop times for time events). Output rows
- * go to a callback: one per output interval plus one before and one after each event. */
+/* Driving a model (atdrive/model.h) through time with SUNDIALS CVODE (BDF, direct linear
+ * solver, root finding for state events, stop times for time events). Output rows go to a
+ * callback: one per output interval plus one before and one after each event. */
 #ifndef ATDRIVE_SOLVER_H
 #define ATDRIVE_SOLVER_H
 
@@ -16,6 +16,18 @@
 extern "C" {
 #endif
 
+/** Numerical kernels under CVODE. */
+typedef enum atd_cvode_kernels {
+    ATD_CVODE_TUNED = 0, /**< the library's own: vector arithmetic compiled with the library,
+                              the model's Jacobian when it has one, and a direct solver that
+                              factors only the coupled block of the Newton matrix (identity
+                              rows and columns from frozen coordinates and accumulators are
+                              split off exactly); the default */
+    ATD_CVODE_STOCK = 1  /**< SUNDIALS' own: serial vector operations, difference-quotient
+                              Jacobian, dense LU of the whole matrix (the reference the
+                              benchmark compares with) */
+} atd_cvode_kernels;
+
 /** Solver settings. atd_solver_opts_default fills them. */
 typedef struct atd_solver_opts {
     double rtol;              /**< relative tolerance [-], > 0; default 1e-8 */
@@ -27,6 +39,7 @@ typedef struct atd_solver_opts {
     int max_order;            /**< BDF order 1..5; default 5 */
     int max_events_per_instant; /**< event iterations allowed at one instant; default 50 */
     long max_events;          /**< events allowed in a run (0: no limit); default 1000000 */
+    atd_cvode_kernels kernels; /**< numerical kernels; default ATD_CVODE_TUNED */
     const volatile sig_atomic_t *cancel; /**< when non-NULL and *cancel != 0 the run stops with
                                      ATD_ERR_INTERRUPTED; may be set from a signal handler */
 } atd_solver_opts;
@@ -43,6 +56,8 @@ typedef struct atd_solver_stats {
     long time_events;      /**< time events */
     long reinits;          /**< solver restarts after a discrete update changed x or modes */
     long rows;             /**< output rows delivered */
+    long nonlin_iters;     /**< Newton iterations (each one linear solve) */
+    long lin_setups;       /**< Newton matrix setups (each one factorisation) */
 } atd_solver_stats;
 
 /** Receives each output row y[ny] at time t. A non-zero return stops the run with that

@@ -330,7 +330,10 @@ static double beta2(const atd_engine_params *p, double p_r)
     if (p_r >= 1.0) {
         return 0.0;
     }
-    return sqrt(pow(p_r, p->beta2_p1) - pow(p_r, p->beta2_p2)) / p->beta2_pn;
+    /* Both powers from one logarithm: two exponentials cost less than two general powers,
+     * and this runs in every right-hand side. */
+    double l = log(p_r);
+    return sqrt(exp(p->beta2_p1 * l) - exp(p->beta2_p2 * l)) / p->beta2_pn;
 }
 
 static double throttle_flow(const atd_engine *eng, double alpha_deg, double b2)
@@ -359,8 +362,10 @@ static port_flow port_air(const atd_engine_params *p, double w, double p_m)
     if (p_m <= 0.0) {
         f.eta_v = 0.0;
     } else {
+        /* (p_ex/p_m)^(1/k_r) as exp(log(.)/k_r): the same to a few units of round-off,
+         * cheaper than pow. */
         double residual = (p->compression_ratio -
-                           pow(f.p_ex_Pa / p_m, 1.0 / p->residual_exponent)) /
+                           exp(log(f.p_ex_Pa / p_m) / p->residual_exponent)) /
                           (p->compression_ratio - 1.0);
         /* Below about 0.05 bar the residual gas would fill the whole cylinder: no fresh air. */
         f.eta_v = fmax(0.0, eta_speed * residual);
@@ -419,7 +424,7 @@ static double indicated_efficiency(const atd_engine_params *p, double w, double 
     double n = fmax(w, p->min_speed_rad_s) / KRPM;
     double pb = p_m / ATD_BAR;
     double lam = fmin(lambda, p->lambda_efficiency_cap);
-    double eta_n = 0.558 * (1.0 - 0.392 * pow(n, -0.36));
+    double eta_n = 0.558 * (1.0 - 0.392 * exp(-0.36 * log(n))); /* n^-0.36, cheaper than pow */
     double eta_p = 0.9301 + 0.2154 * pb - 0.1657 * pb * pb;
     double eta_l = -1.299 + 3.599 * lam - 1.332 * lam * lam;
     return fmax(0.0, p->efficiency_scale * eta_n * eta_p * eta_l);

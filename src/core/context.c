@@ -1,4 +1,6 @@
-/* The context keeps the status and the detailed message of the last error. */
+/* The context keeps the status and the detailed message of the last error. The functions
+ * are defined here, not modelled (see the analyser's model in context.h). */
+#define ATD_CONTEXT_IMPLEMENTATION
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>

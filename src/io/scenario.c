@@ -43,6 +43,7 @@
 #define FILE_MAX_BYTES ((size_t)16 * 1024 * 1024)
 #define PROFILE_MAX_POINTS 100000
 #define TIME_MAX_S 1.0e7
+#define OUTPUT_MAX_ROWS 1.0e8
 #define MSG_LEN 1536
 #define KEY_LEN 256
 #define VAL_LEN 96
@@ -1029,22 +1030,29 @@ typedef struct profile_spec {
     const char *value_key; /* "torque_Nm" */
     real_spec range;       /* allowed values, file units */
     double scale;          /* file unit -> stored unit */
-    int selector;          /* values are "D"/"N" strings */
+    /* Values written as strings: n_choices names and the value each stands for (NULL for
+     * numeric profiles). */
+    const char *const *choices;
+    const double *choice_values;
+    size_t n_choices;
+    const char *choice_text; /* "\"D\"/\"N\" strings", for messages */
 } profile_spec;
 
 static const char *const selector_names[] = {"D", "N"};
 static const double selector_values[] = {ATD_SELECTOR_DRIVE, ATD_SELECTOR_NEUTRAL};
+static const char *const lockup_command_names[] = {"on", "off"};
+static const double lockup_command_values[] = {ATD_LOCKUP_COMMANDED, ATD_LOCKUP_RELEASED};
 
 static const real_spec time_spec = {-TIME_MAX_S, TIME_MAX_S, 0, 0, "s"};
 
 static int profile_value(const loader *l, const config_setting_t *e, const profile_spec *ps,
                          double *v)
 {
-    if (ps->selector) {
+    if (ps->choices != NULL) {
         size_t k = 0;
-        int rc = read_choice(l, e, selector_names, 2, &k);
+        int rc = read_choice(l, e, ps->choices, ps->n_choices, &k);
         if (rc == ATD_OK) {
-            *v = selector_values[k];
+            *v = ps->choice_values[k];
         }
         return rc;
     }
@@ -1079,7 +1087,7 @@ static int read_profile(const loader *l, const config_setting_t *g, const profil
         return missing(l, g, ps->value_key, "values at the breakpoint times, an array");
     }
     if ((rc = expect_array(l, ts, "times in s")) != ATD_OK ||
-        (rc = expect_array(l, vs, ps->selector ? "\"D\"/\"N\" strings" : "numbers")) != ATD_OK) {
+        (rc = expect_array(l, vs, ps->choices ? ps->choice_text : "numbers")) != ATD_OK) {
         return rc;
     }
     int n = config_setting_length(ts);
@@ -1117,7 +1125,17 @@ static int read_profile(const loader *l, const config_setting_t *g, const profil
         p.t_s[i] = t;
     }
     for (int i = 0; i < n && rc == ATD_OK; i++) {
-        rc = profile_value(l, config_setting_get_elem(vs, (unsigned)i), ps, &p.value[i]);
+        const config_setting_t *e = config_setting_get_elem(vs, (unsigned)i);
+        rc = profile_value(l, e, ps, &p.value[i]);
+        /* Interpolating between two named states would make up a state in between, so a
+         * named profile may change its value only in a step. */
+        if (rc == ATD_OK && ps->choices != NULL && i > 0 && p.value[i] != p.value[i - 1] &&
+            p.t_s[i] != p.t_s[i - 1]) {
+            rc = failf(l, e, ATD_ERR_RANGE,
+                       "%s = %s: the value changes between %.9g s and %.9g s; a change of %s "
+                       "must be a step (two points at the same time)", key_path(e).s,
+                       value_text(e).s, p.t_s[i - 1], p.t_s[i], ps->choice_text);
+        }
     }
     if (rc != ATD_OK) {
         atd_profile_free(&p);
@@ -1200,6 +1218,7 @@ void atd_scenario_destroy(atd_scenario *s)
     atd_profile_free(&s->driveline.throttle_deg);
     atd_profile_free(&s->driveline.brake_Nm);
     atd_profile_free(&s->driveline.selector);
+    atd_profile_free(&s->rig.lockup_command);
     free(s);
 }
 
@@ -1370,8 +1389,9 @@ static int read_component(const loader *l, const config_setting_t *root,
         }
         rc = load_param_file(l->ctx, resolved, t, params, &where_line);
         if (rc != ATD_OK) {
-            return atd_ctx_prefix(l->ctx, "%s:%u: in %s = \"%s\": ", l->path, line_of(ref),
-                                  key_path(ref).s, rel);
+            atd_ctx_prefix(l->ctx, "%s:%u: in %s = \"%s\": ", l->path, line_of(ref),
+                           key_path(ref).s, rel);
+            return rc;
         }
         where_file = resolved;
     }
@@ -1387,12 +1407,14 @@ static int read_component(const loader *l, const config_setting_t *root,
         where_line = line_of(ovr);
     }
     int rc = c->validate(l->ctx, params);
+    if (rc != ATD_OK && where_file == NULL) {
+        atd_ctx_prefix(l->ctx, "%s: built-in %s defaults: ", l->path, c->group);
+    } else if (rc != ATD_OK) {
+        atd_ctx_prefix(l->ctx, "%s:%u: invalid %s parameters: ", where_file, where_line,
+                       c->group);
+    }
     if (rc != ATD_OK) {
-        if (where_file == NULL) {
-            return atd_ctx_prefix(l->ctx, "%s: built-in %s defaults: ", l->path, c->group);
-        }
-        return atd_ctx_prefix(l->ctx, "%s:%u: invalid %s parameters: ", where_file, where_line,
-                              c->group);
+        return rc;
     }
     return ATD_OK;
 }
@@ -1400,11 +1422,17 @@ static int read_component(const loader *l, const config_setting_t *root,
 static int read_lockup_trigger(const loader *l, const config_setting_t *g, const real_spec *tr,
                                atd_rig_def *rig)
 {
-    static const char *const keys[] = {"trigger", "speed_ratio", "time_s"};
-    static const char *const triggers[] = {"never", "speed_ratio", "time"};
+    static const char *const keys[] = {"trigger", "speed_ratio", "time_s", "command"};
+    static const char *const triggers[] = {"never", "speed_ratio", "time", "command"};
+    static const atd_lockup_trigger trigger_values[] = {
+        ATD_LOCKUP_NEVER, ATD_LOCKUP_AT_SPEED_RATIO, ATD_LOCKUP_AT_TIME, ATD_LOCKUP_BY_COMMAND};
     static const real_spec sr = {0.0, 1.0, 1, 0, ""};
-    keyset ks = names_keyset(keys, 3);
-    int rc = expect_group(l, g, "{ trigger = \"never\" | \"speed_ratio\" | \"time\"; ... }");
+    static const profile_spec command = {"state", {0.0, 1.0, 0, 0, ""}, 1.0,
+                                         lockup_command_names, lockup_command_values, 2,
+                                         "\"on\"/\"off\" strings"};
+    keyset ks = names_keyset(keys, 4);
+    int rc = expect_group(l, g, "{ trigger = \"never\" | \"speed_ratio\" | \"time\" | "
+                                "\"command\"; ... }");
     if (rc == ATD_OK) {
         rc = check_keys(l, g, &ks);
     }
@@ -1414,20 +1442,24 @@ static int read_lockup_trigger(const loader *l, const config_setting_t *g, const
     const config_setting_t *trig = member(g, "trigger");
     const config_setting_t *srs = member(g, "speed_ratio");
     const config_setting_t *ts = member(g, "time_s");
+    const config_setting_t *cmd = member(g, "command");
     if (trig == NULL) {
-        return missing(l, g, "trigger", "allowed values \"never\", \"speed_ratio\", \"time\"");
+        return missing(l, g, "trigger",
+                       "allowed values \"never\", \"speed_ratio\", \"time\", \"command\"");
     }
     size_t k = 0;
-    if ((rc = read_choice(l, trig, triggers, 3, &k)) != ATD_OK) {
+    if ((rc = read_choice(l, trig, triggers, 4, &k)) != ATD_OK) {
         return rc;
     }
-    rig->lockup_trigger = k == 0 ? ATD_LOCKUP_NEVER
-                                 : k == 1 ? ATD_LOCKUP_AT_SPEED_RATIO : ATD_LOCKUP_AT_TIME;
+    rig->lockup_trigger = trigger_values[k];
     if (k != 1 && srs != NULL) {
         return not_here(l, srs, "only used with trigger = \"speed_ratio\"");
     }
     if (k != 2 && ts != NULL) {
         return not_here(l, ts, "only used with trigger = \"time\"");
+    }
+    if (k != 3 && cmd != NULL) {
+        return not_here(l, cmd, "only used with trigger = \"command\"");
     }
     if (k == 1) {
         if (srs == NULL) {
@@ -1445,6 +1477,14 @@ static int read_lockup_trigger(const loader *l, const config_setting_t *g, const
         }
         return read_real(l, ts, tr, &rig->lockup_time_s);
     }
+    if (k == 3) {
+        if (cmd == NULL) {
+            return missing(l, g, "command",
+                           "required with trigger = \"command\": a profile { time_s = [ ... ]; "
+                           "state = [\"off\", \"on\", ... ]; }");
+        }
+        return read_profile(l, cmd, &command, &rig->lockup_command);
+    }
     return ATD_OK;
 }
 
@@ -1458,7 +1498,8 @@ static int read_rig(const loader *l, const config_setting_t *g, atd_scenario *s)
     static const real_spec load = {-1.0e4, 0.0, 0, 0, "N m"};
     static const real_spec speed = {-2.0e4, 2.0e4, 0, 0, "rpm"};
     static const real_spec flow = {-1.0, 1.0, 0, 0, "m^3/s"};
-    static const profile_spec torque = {"torque_Nm", {-1.0e4, 1.0e4, 0, 0, "N m"}, 1.0, 0};
+    static const profile_spec torque = {"torque_Nm", {-1.0e4, 1.0e4, 0, 0, "N m"}, 1.0,
+                                        NULL, NULL, 0, NULL};
     static const char *const initial[] = {"initial_pump_speed_rpm", "initial_turbine_speed_rpm",
                                           "initial_flow_m3_s"};
     keyset ks = names_keyset(keys, sizeof keys / sizeof keys[0]);
@@ -1524,9 +1565,13 @@ static int read_driveline(const loader *l, const config_setting_t *g, atd_scenar
                                        "selector", "lockup_enabled", "initial_speed_kmh"};
     static const char *const starts[] = {"idle_drive", "rolling_neutral"};
     static const real_spec speed = {0.0, 300.0, 0, 0, "km/h"};
-    static const profile_spec throttle = {"angle_deg", {0.0, 90.0, 0, 0, "deg"}, 1.0, 0};
-    static const profile_spec brake = {"torque_Nm", {0.0, 1.0e5, 0, 0, "N m"}, 1.0, 0};
-    static const profile_spec selector = {"position", {0.0, 1.0, 0, 0, ""}, 1.0, 1};
+    static const profile_spec throttle = {"angle_deg", {0.0, 90.0, 0, 0, "deg"}, 1.0,
+                                          NULL, NULL, 0, NULL};
+    static const profile_spec brake = {"torque_Nm", {0.0, 1.0e5, 0, 0, "N m"}, 1.0,
+                                       NULL, NULL, 0, NULL};
+    static const profile_spec selector = {"position", {0.0, 1.0, 0, 0, ""}, 1.0,
+                                          selector_names, selector_values, 2,
+                                          "\"D\"/\"N\" strings"};
     keyset ks = names_keyset(keys, sizeof keys / sizeof keys[0]);
     atd_driveline_def *d = &s->driveline;
     int rc = expect_group(l, g, "{ start = ...; throttle = ...; ... }");
@@ -1643,8 +1688,20 @@ static int read_scenario(const loader *l, const config_setting_t *root, atd_scen
     if (rc == ATD_OK && (m = member(root, "output_interval_s"))) {
         real_spec interval = {0.0, s->duration_s, 1, 0, "s (at most duration_s)"};
         rc = read_real(l, m, &interval, &s->output_interval_s);
+        /* A slip of the exponent (1e-9 for 1e-3) would otherwise start a run that writes
+         * terabytes. */
+        if (rc == ATD_OK && s->duration_s / s->output_interval_s > OUTPUT_MAX_ROWS) {
+            rc = failf(l, m, ATD_ERR_RANGE,
+                       "output_interval_s = %.9g: %.3g output rows over duration_s = %.9g s; "
+                       "allowed at most %.0e rows, i.e. output_interval_s >= %.9g s",
+                       s->output_interval_s, s->duration_s / s->output_interval_s,
+                       s->duration_s, OUTPUT_MAX_ROWS, s->duration_s / OUTPUT_MAX_ROWS);
+        }
     } else if (rc == ATD_OK && s->output_interval_s > s->duration_s) {
         s->output_interval_s = s->duration_s;
+    } else if (rc == ATD_OK && s->duration_s / s->output_interval_s > OUTPUT_MAX_ROWS) {
+        rc = missing(l, root, "output_interval_s",
+                     "the default 0.01 s gives more than 1e+08 rows over this duration_s");
     }
     if (rc == ATD_OK && (m = member(root, "solver"))) {
         rc = read_solver(l, m, &s->solver);

@@ -14,6 +14,7 @@
  * road (rolling + aerodynamic) and brake losses. Shifts reset the turbine speed to G_new w_w
  * (wheel and engine speeds continuous); the kinetic-energy jump is booked as shift energy.
  * Energy audit: E_engine = Delta KE + fluid + slip + gearbox + shift + road + brake + events. */
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -188,19 +189,34 @@ typedef struct dl_eval {
     double throttle_deg, clutch_kin_Nm, roll_Nm, aero_Nm, brake_Nm;
 } dl_eval;
 
-/* Everything at (t, x) in the current modes; x_eng are the engine states. */
-static void dl_evaluate(const driveline *d, double t, const double *v, const double *x_eng,
-                        dl_eval *e)
+/* The engine part of an evaluation: it depends on t, the crank speed and the engine states
+ * only. */
+static void dl_evaluate_engine(const driveline *d, double t, const double *v,
+                               const double *x_eng, dl_eval *e)
 {
-    memcpy(e->v, v, sizeof e->v);
     e->throttle_deg = atd_profile_eval(&d->s.driveline.throttle_deg, t);
     atd_engine_derivatives(&d->eng, &d->em, e->throttle_deg, v[ATD_V_P], x_eng, e->deng, &e->eo);
+}
+
+/* The mechanical part: converter, clutch and road forces at physical v with the engine
+ * torque of e, and the bordered solve. */
+static void dl_evaluate_mech(const driveline *d, double t, const double *v, dl_eval *e)
+{
+    memcpy(e->v, v, sizeof e->v);
     e->clutch_kin_Nm = atd_cpl_clutch_torque(&d->mech, capacity(d, t));
     atd_cpl_forces(&d->tc, &d->mech, v, e->clutch_kin_Nm, e->F, &e->fl);
     e->F[ATD_V_P] += e->eo.torque_Nm;
     road_load(d, t, v[ATD_V_W], &e->roll_Nm, &e->aero_Nm, &e->brake_Nm);
     e->F[ATD_V_W] = -(e->roll_Nm + e->aero_Nm + e->brake_Nm);
     atd_mech_solve(&d->mech, e->F, e->dv, e->lambda);
+}
+
+/* Everything at (t, x) in the current modes; x_eng are the engine states. */
+static void dl_evaluate(const driveline *d, double t, const double *v, const double *x_eng,
+                        dl_eval *e)
+{
+    dl_evaluate_engine(d, t, v, x_eng, e);
+    dl_evaluate_mech(d, t, v, e);
 }
 
 /* Engine states currently being used in the event iteration. */
@@ -219,6 +235,25 @@ static int dl_solve(void *self, double t, const double *v, double *dv, double *l
     return 0;
 }
 
+/* dx/dt from an evaluation e at physical v. */
+static void dl_assemble(const driveline *d, const dl_eval *e, double *dxdt)
+{
+    const double *v = e->v;
+    for (int i = 0; i < 5; i++) {
+        dxdt[i] = atd_mech_dependent(&d->mech, i) ? 0.0 : e->dv[i];
+    }
+    dxdt[DX_DIST] = d->s.vehicle.tyre_radius_m * v[ATD_V_W];
+    memcpy(dxdt + DX_ENG, e->deng, sizeof e->deng);
+    dxdt[DX_E_ENGINE] = e->eo.torque_Nm * v[ATD_V_P];
+    dxdt[DX_E_FLUID] = e->fl.loss_power_W;
+    dxdt[DX_E_SLIP] = e->clutch_kin_Nm * (v[ATD_V_P] - v[ATD_V_T]);
+    dxdt[DX_E_GEAR] = d->mech.active[ATD_CON_GEAR]
+                          ? e->lambda[ATD_CON_GEAR] * v[ATD_V_T] * (1.0 - d->mech.gear_eff)
+                          : 0.0;
+    dxdt[DX_E_ROAD] = (e->roll_Nm + e->aero_Nm) * v[ATD_V_W];
+    dxdt[DX_E_BRAKE] = e->brake_Nm * v[ATD_V_W];
+}
+
 static int dl_derivatives(void *self, double t, const double *x, double *dxdt)
 {
     driveline *d = self;
@@ -226,19 +261,68 @@ static int dl_derivatives(void *self, double t, const double *x, double *dxdt)
     dl_eval e;
     atd_mech_physical(&d->mech, x, v);
     dl_evaluate(d, t, v, x + DX_ENG, &e);
-    for (int i = 0; i < 5; i++) {
-        dxdt[i] = atd_mech_dependent(&d->mech, i) ? 0.0 : e.dv[i];
+    dl_assemble(d, &e, dxdt);
+    return 0;
+}
+
+/* Column j of the row-major DL_NX x DL_NX Jacobian: (f1 - f0)/h. */
+static void dl_jac_column(double *jac, int j, const double *f1, const double *f0, double h)
+{
+    for (int i = 0; i < DL_NX; i++) {
+        jac[i * DL_NX + j] = (f1[i] - f0[i]) / h;
     }
-    dxdt[DX_DIST] = d->s.vehicle.tyre_radius_m * v[ATD_V_W];
-    memcpy(dxdt + DX_ENG, e.deng, sizeof e.deng);
-    dxdt[DX_E_ENGINE] = e.eo.torque_Nm * v[ATD_V_P];
-    dxdt[DX_E_FLUID] = e.fl.loss_power_W;
-    dxdt[DX_E_SLIP] = e.clutch_kin_Nm * (v[ATD_V_P] - v[ATD_V_T]);
-    dxdt[DX_E_GEAR] = d->mech.active[ATD_CON_GEAR]
-                          ? e.lambda[ATD_CON_GEAR] * v[ATD_V_T] * (1.0 - d->mech.gear_eff)
-                          : 0.0;
-    dxdt[DX_E_ROAD] = (e.roll_Nm + e.aero_Nm) * v[ATD_V_W];
-    dxdt[DX_E_BRAKE] = e.brake_Nm * v[ATD_V_W];
+}
+
+/* Jacobian by forward differences that recompute only what a perturbed state changes
+ * (increments sqrt(eps) * max(|x_j|, nominal_j)). The engine, the expensive part, depends
+ * on the crank speed and its own states only: a perturbed turbine, stator, flow or wheel
+ * speed reuses its outputs and repeats just the converter forces and the bordered solve,
+ * and a perturbed engine state repeats the engine and the solve. Dependent coordinates
+ * (whose entry the model ignores), the distance, the fuel counter and the energy
+ * accumulators feed no derivative: their columns are exactly zero. The result equals plain
+ * difference quotients of dl_derivatives with these increments. */
+static int dl_jacobian(void *self, double t, const double *x, const double *dxdt, double *jac)
+{
+    driveline *d = self;
+    (void)dxdt;
+    memset(jac, 0, sizeof(double) * DL_NX * DL_NX);
+    double v0[ATD_V_MAX], f0[DL_NX], f1[DL_NX];
+    dl_eval e0, e;
+    atd_mech_physical(&d->mech, x, v0);
+    dl_evaluate(d, t, v0, x + DX_ENG, &e0);
+    dl_assemble(d, &e0, f0);
+    const double srur = sqrt(DBL_EPSILON);
+    for (int j = 0; j < 5; j++) {
+        if (atd_mech_dependent(&d->mech, j)) {
+            continue;
+        }
+        double xm[ATD_V_MAX], v[ATD_V_MAX];
+        memcpy(xm, x, sizeof xm);
+        double h = srur * fmax(fabs(x[j]), d->x_nominal[j]);
+        xm[j] += h;
+        atd_mech_physical(&d->mech, xm, v);
+        e = e0;
+        if (j == ATD_V_P) {
+            dl_evaluate_engine(d, t, v, x + DX_ENG, &e);
+        }
+        dl_evaluate_mech(d, t, v, &e);
+        dl_assemble(d, &e, f1);
+        dl_jac_column(jac, j, f1, f0, h);
+    }
+    for (int k = 0; k < ATD_ENG_NX; k++) {
+        if (k == ATD_ENG_X_FUEL_USED) {
+            continue;
+        }
+        double xe[ATD_ENG_NX];
+        memcpy(xe, x + DX_ENG, sizeof xe);
+        double h = srur * fmax(fabs(xe[k]), d->x_nominal[DX_ENG + k]);
+        xe[k] += h;
+        e = e0;
+        dl_evaluate_engine(d, t, v0, xe, &e);
+        dl_evaluate_mech(d, t, v0, &e);
+        dl_assemble(d, &e, f1);
+        dl_jac_column(jac, DX_ENG + k, f1, f0, h);
+    }
     return 0;
 }
 
@@ -541,6 +625,7 @@ static const atd_model_ops dl_ops = {
     .outputs = dl_outputs_fn,
     .energy_audit = dl_audit,
     .describe_mode = dl_describe,
+    .jacobian = dl_jacobian,
 };
 
 static int dl_initial_state(void *impl, double *x)

@@ -61,6 +61,8 @@ static void con_vectors(const atd_mech *m, int k, double g[ATD_V_MAX], double b[
     }
 }
 
+static void lu_solve(const atd_mech *m, double *rhs);
+
 int atd_mech_factor(atd_mech *m)
 {
     int n = m->n;
@@ -113,6 +115,14 @@ int atd_mech_factor(atd_mech *m)
             }
         }
     }
+    for (int j = 0; j < n; j++) {
+        double e[ATD_KKT_MAX] = {0};
+        e[j] = 1.0;
+        lu_solve(m, e);
+        for (int i = 0; i < nk; i++) {
+            m->sol[i][j] = e[i];
+        }
+    }
     return 0;
 }
 
@@ -144,21 +154,26 @@ static void lu_solve(const atd_mech *m, double *rhs)
     }
 }
 
+/* Row i of the solution for the right-hand side [F; 0]. */
+static double sol_row(const atd_mech *m, int i, const double *F)
+{
+    double s = 0.0;
+    for (int j = 0; j < m->n; j++) {
+        s += m->sol[i][j] * F[j];
+    }
+    return s;
+}
+
 void atd_mech_solve(const atd_mech *m, const double *F, double *dv, double *lambda)
 {
-    double rhs[ATD_KKT_MAX] = {0};
     for (int i = 0; i < m->n; i++) {
-        rhs[i] = F[i];
-    }
-    lu_solve(m, rhs);
-    for (int i = 0; i < m->n; i++) {
-        dv[i] = rhs[i];
+        dv[i] = sol_row(m, i, F);
     }
     for (int k = 0; k < ATD_CON_COUNT; k++) {
         lambda[k] = 0.0;
     }
     for (int j = 0; j < m->nk - m->n; j++) {
-        lambda[m->con_of_row[j]] = rhs[m->n + j];
+        lambda[m->con_of_row[j]] = sol_row(m, m->n + j, F);
     }
 }
 

@@ -59,6 +59,10 @@ typedef struct atd_mech {
     int con_of_row[ATD_CON_COUNT];  /* constraint kind of bordered row n + j */
     double lu[ATD_KKT_MAX][ATD_KKT_MAX];
     int piv[ATD_KKT_MAX];
+    /* The right-hand side of every solve is [F; 0], so its solution is a fixed linear map of
+     * F: column j of sol is the solution for F = e_j. A right-hand side then costs one small
+     * matrix-vector product instead of two triangular solves. */
+    double sol[ATD_KKT_MAX][ATD_V_MAX];
 } atd_mech;
 
 /* Sets up M from the converter, an extra inertia on the pump shaft and (n == 5) the wheel

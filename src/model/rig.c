@@ -169,6 +169,9 @@ static double rig_next_time_event(void *self, double t)
         r->s.rig.lockup_time_s > t) {
         te = fmin(te, r->s.rig.lockup_time_s);
     }
+    if (r->s.rig.lockup_trigger == ATD_LOCKUP_BY_COMMAND) {
+        te = fmin(te, atd_profile_next_break(&r->s.rig.lockup_command, t));
+    }
     if (r->commanded) {
         double ramp_end = r->t_command + r->s.lockup.ramp_time_s;
         if (ramp_end > t) {
@@ -183,8 +186,16 @@ static int rig_own_rules(rig *r, double t, double *v, int brake_zero)
 {
     double dv[ATD_V_MAX], lambda[ATD_CON_COUNT];
     rig_solve(r, t, v, dv, lambda);
-    /* Lock-up command. */
-    if (!r->commanded) {
+    /* Lock-up command. A command profile engages and releases; the other triggers engage
+     * once. */
+    if (r->s.rig.lockup_trigger == ATD_LOCKUP_BY_COMMAND) {
+        int want = atd_profile_eval(&r->s.rig.lockup_command, t) == ATD_LOCKUP_COMMANDED;
+        if (want != r->commanded) {
+            r->commanded = want;
+            r->t_command = t;
+            return 1;
+        }
+    } else if (!r->commanded) {
         int due = 0;
         if (r->s.rig.lockup_trigger == ATD_LOCKUP_AT_TIME) {
             due = t >= r->s.rig.lockup_time_s;
@@ -405,6 +416,7 @@ static void rig_destroy(void *impl)
     rig *r = impl;
     if (r) {
         atd_profile_free(&r->s.rig.pump_torque_Nm);
+        atd_profile_free(&r->s.rig.lockup_command);
         free(r);
     }
 }
@@ -424,8 +436,12 @@ int atd_rig_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a)
     r->ctx = ctx;
     r->s = *s;
     r->s.rig.pump_torque_Nm = (atd_profile){0};
+    r->s.rig.lockup_command = (atd_profile){0};
     r->s.driveline = (atd_driveline_def){0};
     int rc = atd_profile_copy(&r->s.rig.pump_torque_Nm, &s->rig.pump_torque_Nm);
+    if (rc == ATD_OK) {
+        rc = atd_profile_copy(&r->s.rig.lockup_command, &s->rig.lockup_command);
+    }
     if (rc == ATD_OK) {
         rc = atd_tc_init(ctx, &r->tc, &s->converter);
     }

@@ -1,27 +1,32 @@
-/* Driving an atd_model (atdrive/model.h) through time with SUNDIALS CVODE: BDF, a dense
- * direct linear solver with CVODE's difference-quotient Jacobian, root finding for state
- * events and stop times for time events. This is the only file that includes SUNDIALS.
+/* Driving an atd_model (atdrive/model.h) through time with SUNDIALS CVODE: BDF, a direct
+ * linear solver that exploits the structure of the Newton matrix (below), CVODE's
+ * difference-quotient Jacobian, root finding for state events and stop times for time events.
+ * This is the only file that includes SUNDIALS.
  *
  * Event-handling algorithm
  * ------------------------
  * 1. Initial event iteration: event_update(t0, x, roots = NULL) settles the modes and may
  *    change x; then CVODE is initialised at (t0, x) and a SAMPLE row is emitted at t0.
  * 2. Each pass of the main loop asks the model for its next time event te (> t; events
- *    after t_end are ignored), sets CVODE's stop time to min(te, t_end) and integrates in
- *    CV_NORMAL mode towards target = min(t_out, stop time), where t_out = t0 + k*dt is the
- *    next output time (computed from k, never accumulated; the last one is exactly t_end).
- *    When the target lies within the same instant as t (ATD_CV_SAME_INSTANT_REL) nothing is
- *    integrated: CVODE refuses such short intervals and the state cannot change anyway.
- *    CVODE steps beyond an output time and interpolates; if the model announces a time
- *    event inside a step already taken, CVODE is restarted at t so that it can stop there.
- * 3. CV_ROOT_RETURN at t_r: CVODE's root information (+1 upward, -1 downward) goes to
- *    event_update. A PRE_EVENT row is emitted before the update and a POST_EVENT row after
- *    it. When the time event te falls in the same instant, it is handled in the same pass
- *    (event_update(roots) then event_update(NULL), both at max(t_r, te)), so it is never
- *    handled twice. CVODE sets its time to the stop time before it checks for roots, so a
- *    crossing exactly at te comes back as a root, not lost in the restart that follows.
- * 4. Reaching te: PRE row, event_update(NULL), POST row. Reaching t_out: SAMPLE row (after
- *    the event rows when both fall on one instant, so the sample shows the new modes).
+ *    after t_end are ignored). A time event within the current instant (ATD_CV_SAME_INSTANT_REL)
+ *    is handled first, then an output time t_out = t0 + k*dt within it (computed from k,
+ *    never accumulated; the last one is exactly t_end): the sample then shows the new modes.
+ *    Otherwise CVODE takes one internal step (CV_ONE_STEP) with its stop time at
+ *    min(te, t_end).
+ * 3. Output times that the step passed are sampled from CVODE's interpolating polynomial
+ *    (CVodeGetDky), so CVODE checks the event indicators once per step. (In CV_NORMAL mode it
+ *    also evaluates them at every output time, which cost more than the steps themselves
+ *    with 10 ms rows.) After each such sample the model is asked for its next time event
+ *    again: a model may announce one only then, and if it lies inside the step already taken
+ *    CVODE is restarted at the sample time from the interpolated state, exactly as if the
+ *    step had ended there.
+ * 4. CV_ROOT_RETURN at t_r: the samples before t_r come first; CVODE's root information (+1
+ *    upward, -1 downward) goes to event_update. A PRE_EVENT row is emitted before the update
+ *    and a POST_EVENT row after it. When the time event te falls in the same instant, it is
+ *    handled in the same pass (event_update(roots) then event_update(NULL), both at
+ *    max(t_r, te)), so it is never handled twice. CVODE sets its time to the stop time before
+ *    it checks for roots, so a crossing exactly at te comes back as a root, not lost in the
+ *    restart that follows.
  * 5. After every event CVODE is restarted with CVodeReInit at the event time and the
  *    possibly changed x: a mode change makes the right-hand side discontinuous, so the
  *    Nordsieck history must not be carried across it, even when x itself did not change.
@@ -33,7 +38,7 @@
  *    instant (|dt| <= ATD_CV_SAME_INSTANT_REL * max(1, |t|), measured from the previous
  *    update) counts towards max_events_per_instant, so a model that keeps toggling its mode
  *    (chattering) ends the run with ATD_ERR_EVENTS instead of looping; max_events bounds
- *    the whole run (Zeno behaviour).
+ *    the whole run (Zeno behaviour). max_num_steps bounds the steps between two rows.
  * 7. CVODE's counters restart at CVodeReInit; they are added to the run's statistics
  *    before every restart and at the end.
  *
@@ -41,6 +46,7 @@
  * a failing run reports the CVODE flag name, CVODE's message, the callback that failed, the
  * time, the model's mode and the named state vector. On failure x holds the state at the
  * time reached. A NULL row callback is allowed when only the final state is wanted. */
+#include <float.h>
 #include <limits.h>
 #include <math.h>
 #include <stdarg.h>
@@ -56,6 +62,7 @@
 
 #include "atdrive/solver.h"
 #include "atdrive/status.h"
+#include "solver/cvode_vector.h"
 
 /* Two times belong to one instant when they differ by at most this fraction of
  * max(1 s, |t|). It is far above CVODE's root-location round-off (about 100 units of
@@ -76,6 +83,7 @@ typedef struct atd_cv_run {
     /* SUNDIALS objects, created once per run and reused through CVodeReInit. */
     SUNContext sunctx;
     N_Vector xv;     /* wraps the caller's x: CVODE writes each result straight into it */
+    N_Vector xs;     /* the state interpolated at a sample time */
     N_Vector abstol; /* atol * x_nominal */
     SUNMatrix jac;
     SUNLinearSolver ls;
@@ -83,9 +91,15 @@ typedef struct atd_cv_run {
 
     double *y;  /* ny outputs */
     int *roots; /* ng root flags */
+    double *g;  /* ng indicator values */
+
+    /* Output times: t_out = t0 + k*dt, the last one exactly t_end. */
+    double t0, t_end, dt, t_out;
+    long k;
+    long steps_since_row; /* CVODE steps since the last row (bounded by max_num_steps) */
 
     /* The last failure a callback reported to CVODE during the current CVode call. */
-    const char *cb_name; /* "derivatives" or "event_indicators", NULL when none */
+    const char *cb_name; /* "derivatives", "event_indicators" or "jacobian"; NULL: none */
     int cb_status;
     double cb_t;
     size_t cb_index; /* component that was not finite, or SIZE_MAX */
@@ -108,12 +122,6 @@ typedef struct atd_cv_run {
 static double same_instant_tol(double t)
 {
     return ATD_CV_SAME_INSTANT_REL * fmax(1.0, fabs(t));
-}
-
-static double output_time(double t0, double t_end, double dt, long k)
-{
-    double t = t0 + (double)k * dt;
-    return (t_end - t <= same_instant_tol(t_end)) ? t_end : t;
 }
 
 /* ---- messages ------------------------------------------------------------------------- */
@@ -230,6 +238,276 @@ static int fail_cvode(atd_cv_run *r, const char *function, int flag, double t)
                 flag_name, r->cv_msg[0] != '\0' ? r->cv_msg : "no message", cause);
 }
 
+/* ---- structured direct linear solver ------------------------------------------------------
+ *
+ * CVODE's Newton matrix is A = I - gamma J. The assemblies have many states that no
+ * derivative depends on (energy and fuel accumulators, the distance) and, in most modes,
+ * frozen dependent coordinates whose derivative is identically zero and whose state entry is
+ * ignored (model.md section 5). Their columns, respectively rows, of J are exactly zero (a
+ * difference quotient of an unchanged value is exactly 0), so the corresponding columns or
+ * rows of A are those of the identity. With R the unknowns whose row of J is zero, C the
+ * others whose column of J is zero, and K the rest, A x = b splits into
+ *
+ *     x_R = b_R,    A_KK x_K = b_K - A_KR x_R,    x_C = b_C - A_CR x_R - A_CK x_K
+ *
+ * (A_KC and the off-diagonal part of A_CC vanish because the columns of C are identity
+ * columns). Only the coupled block A_KK is formed and factored, by LU with partial pivoting:
+ * 7 x 7 instead of 17 x 17 for the driveline in gear. The split is exact; the solution equals
+ * the dense LU's up to round-off.
+ *
+ * The solver keeps J itself: CVODE calls cv_linsys (CVodeSetLinSysFn) instead of forming
+ * the dense A, which saves copying and scaling the whole matrix at every setup. cv_linsys
+ * stores a new J when CVODE asks for one (the model's jacobian, or difference quotients) and
+ * finds its partition; each setup then forms the blocks for the current gamma. The dense
+ * matrix CVODE requires for a matrix-based solver is never touched. */
+
+typedef struct atd_sls {
+    sunindextype n;
+    double *jac;                 /* n x n Jacobian J, row-major */
+    double gamma;                /* of the Newton matrix I - gamma J being set up */
+    sunindextype nr, nk, nc;     /* sizes of R, K and C */
+    sunindextype *r_idx;         /* the unknowns of R, K and C (n entries each) */
+    sunindextype *k_idx;
+    sunindextype *c_idx;
+    double *lu;                  /* nk x nk LU factors of A_KK, row-major; the diagonal
+                                    holds the reciprocals of U's pivots */
+    sunindextype *piv;           /* row interchanges of the LU */
+    double *a_kr;                /* nk x nr block A_KR, row-major */
+    double *a_c;                 /* nc x (nr + nk) block [A_CR A_CK], row-major */
+    double *work;                /* nk: right-hand side and solution of the coupled block */
+    sunindextype last_flag;      /* 0, or the 1-based column of a zero pivot */
+} atd_sls;
+
+static SUNLinearSolver_Type sls_gettype(SUNLinearSolver S)
+{
+    (void)S;
+    return SUNLINEARSOLVER_DIRECT;
+}
+
+static SUNLinearSolver_ID sls_getid(SUNLinearSolver S)
+{
+    (void)S;
+    return SUNLINEARSOLVER_CUSTOM;
+}
+
+static int sls_initialize(SUNLinearSolver S)
+{
+    ((atd_sls *)S->content)->last_flag = 0;
+    return SUNLS_SUCCESS;
+}
+
+static sunindextype sls_lastflag(SUNLinearSolver S)
+{
+    return ((atd_sls *)S->content)->last_flag;
+}
+
+/* Finds the partition R, C, K of the unknowns from the zero rows and columns of b->jac. */
+static void sls_partition(atd_sls *b)
+{
+    sunindextype n = b->n;
+    const double *J = b->jac;
+    b->nr = b->nk = b->nc = 0;
+    for (sunindextype i = 0; i < n; i++) {
+        int zero_row = 1, zero_col = 1;
+        for (sunindextype j = 0; j < n && (zero_row || zero_col); j++) {
+            zero_row = zero_row && J[i * n + j] == 0.0;
+            zero_col = zero_col && J[j * n + i] == 0.0;
+        }
+        if (zero_row) {
+            b->r_idx[b->nr++] = i;
+        } else if (zero_col) {
+            b->c_idx[b->nc++] = i;
+        } else {
+            b->k_idx[b->nk++] = i;
+        }
+    }
+}
+
+/* Forms the blocks of I - gamma J and factors A_KK. A is CVODE's matrix, unused. */
+static int sls_setup(SUNLinearSolver S, SUNMatrix A)
+{
+    atd_sls *b = S->content;
+    (void)A;
+    sunindextype n = b->n, nr = b->nr, nk = b->nk, nc = b->nc;
+    const double *J = b->jac;
+    double g = b->gamma;
+    for (sunindextype p = 0; p < nk; p++) {
+        const double *row = J + b->k_idx[p] * n;
+        for (sunindextype q = 0; q < nk; q++) {
+            b->lu[p * nk + q] = (p == q ? 1.0 : 0.0) - g * row[b->k_idx[q]];
+        }
+        for (sunindextype q = 0; q < nr; q++) {
+            b->a_kr[p * nr + q] = -g * row[b->r_idx[q]];
+        }
+    }
+    for (sunindextype p = 0; p < nc; p++) {
+        const double *row = J + b->c_idx[p] * n;
+        for (sunindextype q = 0; q < nr; q++) {
+            b->a_c[p * (nr + nk) + q] = -g * row[b->r_idx[q]];
+        }
+        for (sunindextype q = 0; q < nk; q++) {
+            b->a_c[p * (nr + nk) + nr + q] = -g * row[b->k_idx[q]];
+        }
+    }
+    /* LU with partial pivoting of the coupled block, in place. */
+    double *a = b->lu;
+    for (sunindextype c = 0; c < nk; c++) {
+        sunindextype p = c;
+        for (sunindextype r = c + 1; r < nk; r++) {
+            if (fabs(a[r * nk + c]) > fabs(a[p * nk + c])) {
+                p = r;
+            }
+        }
+        b->piv[c] = p;
+        if (a[p * nk + c] == 0.0) {
+            /* A positive status: CVODE treats the singular matrix as recoverable. */
+            b->last_flag = c + 1;
+            return SUNLS_LUFACT_FAIL;
+        }
+        if (p != c) {
+            for (sunindextype j = 0; j < nk; j++) {
+                double t = a[c * nk + j];
+                a[c * nk + j] = a[p * nk + j];
+                a[p * nk + j] = t;
+            }
+        }
+        double inv = 1.0 / a[c * nk + c];
+        for (sunindextype r = c + 1; r < nk; r++) {
+            double f = a[r * nk + c] * inv;
+            a[r * nk + c] = f;
+            for (sunindextype j = c + 1; j < nk; j++) {
+                a[r * nk + j] -= f * a[c * nk + j];
+            }
+        }
+        /* Solves then multiply instead of dividing. */
+        a[c * nk + c] = inv;
+    }
+    b->last_flag = 0;
+    return SUNLS_SUCCESS;
+}
+
+static int sls_solve(SUNLinearSolver S, SUNMatrix A, N_Vector xv, N_Vector bv, sunrealtype tol)
+{
+    atd_sls *b = S->content;
+    (void)A;
+    (void)tol;
+    double *x = N_VGetArrayPointer(xv);
+    const double *rhs = N_VGetArrayPointer(bv);
+    sunindextype nr = b->nr, nk = b->nk, nc = b->nc;
+    double *w = b->work;
+    const double *a = b->lu;
+    /* Coupled block: w = b_K - A_KR b_R, then the permuted triangular solves. x and b may be
+     * the same vector: every entry of b is read before x overwrites it. */
+    for (sunindextype p = 0; p < nk; p++) {
+        double s = rhs[b->k_idx[p]];
+        for (sunindextype q = 0; q < nr; q++) {
+            s -= b->a_kr[p * nr + q] * rhs[b->r_idx[q]];
+        }
+        w[p] = s;
+    }
+    for (sunindextype c = 0; c < nk; c++) {
+        sunindextype p = b->piv[c];
+        if (p != c) {
+            double t = w[c];
+            w[c] = w[p];
+            w[p] = t;
+        }
+    }
+    for (sunindextype r = 1; r < nk; r++) {
+        double s = w[r];
+        for (sunindextype j = 0; j < r; j++) {
+            s -= a[r * nk + j] * w[j];
+        }
+        w[r] = s;
+    }
+    for (sunindextype r = nk - 1; r >= 0; r--) {
+        double s = w[r];
+        for (sunindextype j = r + 1; j < nk; j++) {
+            s -= a[r * nk + j] * w[j];
+        }
+        w[r] = s * a[r * nk + r];
+    }
+    for (sunindextype q = 0; q < nr; q++) {
+        x[b->r_idx[q]] = rhs[b->r_idx[q]];
+    }
+    for (sunindextype q = 0; q < nk; q++) {
+        x[b->k_idx[q]] = w[q];
+    }
+    for (sunindextype p = 0; p < nc; p++) {
+        sunindextype i = b->c_idx[p];
+        const double *row = b->a_c + p * (nr + nk);
+        double s = rhs[i];
+        for (sunindextype q = 0; q < nr; q++) {
+            s -= row[q] * x[b->r_idx[q]];
+        }
+        for (sunindextype q = 0; q < nk; q++) {
+            s -= row[nr + q] * x[b->k_idx[q]];
+        }
+        x[i] = s;
+    }
+    b->last_flag = 0;
+    return SUNLS_SUCCESS;
+}
+
+static void sls_free_content(atd_sls *b)
+{
+    if (b != NULL) {
+        free(b->r_idx);
+        free(b->jac);
+        free(b);
+    }
+}
+
+static int sls_free(SUNLinearSolver S)
+{
+    if (S != NULL) {
+        sls_free_content(S->content);
+        S->content = NULL;
+        SUNLinSolFreeEmpty(S);
+    }
+    return SUNLS_SUCCESS;
+}
+
+/* The structured solver for n unknowns; NULL when out of memory. All its workspace is
+ * allocated here: setup and solve never allocate. */
+static SUNLinearSolver sls_create(sunindextype n, SUNContext sunctx)
+{
+    size_t un = (size_t)n;
+    atd_sls *b = calloc(1, sizeof *b);
+    if (b == NULL) {
+        return NULL;
+    }
+    b->n = n;
+    /* One block of indices (R, K, C, pivots) and one of reals (J, LU, A_KR, [A_CR A_CK],
+     * work); each block of the partition has at most n rows and n columns. */
+    b->r_idx = malloc(4 * un * sizeof *b->r_idx);
+    b->jac = calloc(4 * un * un + un, sizeof *b->jac);
+    SUNLinearSolver S = SUNLinSolNewEmpty(sunctx);
+    if (b->r_idx == NULL || b->jac == NULL || S == NULL) {
+        sls_free_content(b);
+        if (S != NULL) {
+            SUNLinSolFreeEmpty(S);
+        }
+        return NULL;
+    }
+    b->k_idx = b->r_idx + un;
+    b->c_idx = b->r_idx + 2 * un;
+    b->piv = b->r_idx + 3 * un;
+    b->lu = b->jac + un * un;
+    b->a_kr = b->jac + 2 * un * un;
+    b->a_c = b->jac + 3 * un * un;
+    b->work = b->jac + 4 * un * un;
+    S->content = b;
+    S->ops->gettype = sls_gettype;
+    S->ops->getid = sls_getid;
+    S->ops->initialize = sls_initialize;
+    S->ops->setup = sls_setup;
+    S->ops->solve = sls_solve;
+    S->ops->lastflag = sls_lastflag;
+    S->ops->free = sls_free;
+    return S;
+}
+
 /* ---- CVODE callbacks -------------------------------------------------------------------- */
 
 static void cv_error_handler(int error_code, const char *module, const char *function,
@@ -293,16 +571,102 @@ static int cv_roots(sunrealtype t, N_Vector y, sunrealtype *g, void *data)
     return 0;
 }
 
-/* ---- run steps -------------------------------------------------------------------------- */
-
-static int emit(atd_cv_run *r, double t, atd_row_kind kind)
+/* Difference-quotient Jacobian into the row-major J, with CVODE's increments
+ * (cvLsDenseDQJac): sqrt(unit round-off) relative to |x_j|, at least a multiple of the
+ * step's error scale. tmp1 and tmp2 are CVODE's scratch vectors. */
+static int dq_jacobian(atd_cv_run *r, double t, N_Vector y, N_Vector fy, double *J,
+                       N_Vector tmp1, N_Vector tmp2)
 {
     const atd_model *m = r->model;
+    size_t n = m->nx;
+    double h = 0.0;
+    int flag = CVodeGetErrWeights(r->mem, tmp1);
+    if (flag == CV_SUCCESS) {
+        flag = CVodeGetCurrentStep(r->mem, &h);
+    }
+    if (flag != CV_SUCCESS) {
+        return -1;
+    }
+    const double *ewt = N_VGetArrayPointer(tmp1);
+    double *yd = N_VGetArrayPointer(y);
+    const double *f0 = N_VGetArrayPointer(fy);
+    double fnorm = N_VWrmsNorm(fy, tmp1);
+    double srur = sqrt(DBL_EPSILON);
+    double min_inc = fnorm != 0.0 ? 1000.0 * fabs(h) * DBL_EPSILON * (double)n * fnorm : 1.0;
+    for (size_t j = 0; j < n; j++) {
+        double yj = yd[j];
+        double inc = fmax(srur * fabs(yj), min_inc / ewt[j]);
+        yd[j] = yj + inc;
+        int rc = cv_rhs(t, y, tmp2, r);
+        r->stats.rhs_evals++;
+        yd[j] = yj;
+        if (rc != 0) {
+            return rc;
+        }
+        const double *f1 = N_VGetArrayPointer(tmp2);
+        double inv = 1.0 / inc;
+        for (size_t i = 0; i < n; i++) {
+            J[i * n + j] = (f1[i] - f0[i]) * inv;
+        }
+    }
+    return 0;
+}
+
+/* CVODE's linear-system function for the structured solver: a new Jacobian when CVODE asks
+ * for one (jok false), then the gamma of the setup that follows. */
+static int cv_linsys(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix A, booleantype jok,
+                     booleantype *jcur, sunrealtype gamma, void *data, N_Vector tmp1,
+                     N_Vector tmp2, N_Vector tmp3)
+{
+    atd_cv_run *r = data;
+    atd_sls *b = r->ls->content;
+    const atd_model *m = r->model;
+    (void)A;
+    (void)tmp3;
+    if (!jok) {
+        int rc;
+        if (m->ops->jacobian != NULL) {
+            rc = m->ops->jacobian(m->self, t, N_VGetArrayPointer(y), N_VGetArrayPointer(fy),
+                                  b->jac);
+            if (rc != 0) {
+                note_callback_failure(r, "jacobian", rc, t, SIZE_MAX);
+                return rc;
+            }
+            /* Like a non-finite derivative, a non-finite entry is recoverable. */
+            for (size_t i = 0; i < m->nx * m->nx; i++) {
+                if (!isfinite(b->jac[i])) {
+                    note_callback_failure(r, "jacobian", 1, t, i);
+                    return 1;
+                }
+            }
+        } else {
+            rc = dq_jacobian(r, t, y, fy, b->jac, tmp1, tmp2);
+            if (rc != 0) {
+                return rc;
+            }
+        }
+        sls_partition(b);
+        *jcur = SUNTRUE;
+    } else {
+        *jcur = SUNFALSE;
+    }
+    b->gamma = gamma;
+    return 0;
+}
+
+/* ---- run steps -------------------------------------------------------------------------- */
+
+/* A row of the outputs at (t, x). Every row, delivered or not (a NULL row callback), ends
+ * the count of steps between rows. */
+static int emit(atd_cv_run *r, double t, const double *x, atd_row_kind kind)
+{
+    const atd_model *m = r->model;
+    r->steps_since_row = 0;
     if (r->row == NULL) {
         return ATD_OK;
     }
     if (m->ny > 0) {
-        int rc = m->ops->outputs(m->self, t, N_VGetArrayPointer(r->xv), r->y);
+        int rc = m->ops->outputs(m->self, t, x, r->y);
         if (rc != 0) {
             return fail(r, ATD_ERR_MODEL, 1, t, "model outputs returned %d", rc);
         }
@@ -345,6 +709,12 @@ static void absorb_counters(atd_cv_run *r)
     }
     if (CVodeGetNumNonlinSolvConvFails(r->mem, &v) == CV_SUCCESS) {
         r->stats.nonlin_fails += v;
+    }
+    if (CVodeGetNumNonlinSolvIters(r->mem, &v) == CV_SUCCESS) {
+        r->stats.nonlin_iters += v;
+    }
+    if (CVodeGetNumLinSolvSetups(r->mem, &v) == CV_SUCCESS) {
+        r->stats.lin_setups += v;
     }
 }
 
@@ -402,6 +772,7 @@ static int update(atd_cv_run *r, double t, const int *roots)
  * between a PRE and a POST row; then CVODE restarts at t. */
 static int handle_event(atd_cv_run *r, double t, const int *roots, int time_event)
 {
+    const double *x = N_VGetArrayPointer(r->xv);
     long n = (roots != NULL) + (time_event != 0);
     r->n_events += n;
     if (r->opts.max_events > 0 && r->n_events > r->opts.max_events) {
@@ -411,7 +782,7 @@ static int handle_event(atd_cv_run *r, double t, const int *roots, int time_even
                     "more than max_events = %ld events in the run (last: %s)",
                     r->opts.max_events, fired);
     }
-    int status = emit(r, t, ATD_ROW_PRE_EVENT);
+    int status = emit(r, t, x, ATD_ROW_PRE_EVENT);
     if (status == ATD_OK && roots != NULL) {
         r->stats.state_events++;
         status = update(r, t, roots);
@@ -421,7 +792,7 @@ static int handle_event(atd_cv_run *r, double t, const int *roots, int time_even
         status = update(r, t, NULL);
     }
     if (status == ATD_OK) {
-        status = emit(r, t, ATD_ROW_POST_EVENT);
+        status = emit(r, t, x, ATD_ROW_POST_EVENT);
     }
     if (status == ATD_OK) {
         status = reinit(r, t);
@@ -429,21 +800,39 @@ static int handle_event(atd_cv_run *r, double t, const int *roots, int time_even
     return status;
 }
 
-/* Integrates from t towards target with stop time tstop; *tret and *flag get CVODE's
- * answer. */
-static int advance(atd_cv_run *r, double t, double target, double tstop, double *tret,
-                   int *flag)
+static int cancelled(const atd_cv_run *r)
 {
-    /* CVODE may already have stepped beyond t (it interpolates outputs). If the model
-     * announced a time event inside that step, CVODE cannot go back: restart at t, where x
-     * holds the interpolated state. */
-    double tn = t;
-    if (CVodeGetCurrentTime(r->mem, &tn) == CV_SUCCESS && tn > tstop) {
-        int status = reinit(r, t);
-        if (status != ATD_OK) {
-            return status;
-        }
+    return r->opts.cancel != NULL && *r->opts.cancel != 0;
+}
+
+/* The model's next time event after t into *te: INFINITY when there is none up to t_end. */
+static int next_time_event(atd_cv_run *r, double t, double *te)
+{
+    const atd_model *m = r->model;
+    *te = m->ops->next_time_event != NULL ? m->ops->next_time_event(m->self, t) : INFINITY;
+    if (!(*te > t)) {
+        return fail(r, ATD_ERR_MODEL, 0, t,
+                    "model next_time_event returned %.17g, not a time after t", *te);
     }
+    if (*te > r->t_end) {
+        *te = INFINITY;
+    }
+    return ATD_OK;
+}
+
+static void next_output_time(atd_cv_run *r)
+{
+    r->k++;
+    double t = r->t0 + (double)r->k * r->dt;
+    r->t_out = (r->t_end - t <= same_instant_tol(r->t_end)) ? r->t_end : t;
+}
+
+/* One internal CVODE step from t with stop time tstop; *tret and *flag get CVODE's answer,
+ * and x (r->xv) the state at *tret. CVODE uses the target only on the first step after a
+ * (re)initialisation, to scale its initial step size: it is the next output time or stop
+ * time, the target CV_NORMAL mode would have had, so the step sequence is the same. */
+static int step(atd_cv_run *r, double t, double tstop, double *tret, int *flag)
+{
     int rc = CVodeSetStopTime(r->mem, tstop);
     if (rc != CV_SUCCESS) {
         return fail_cvode(r, "CVodeSetStopTime", rc, t);
@@ -451,16 +840,121 @@ static int advance(atd_cv_run *r, double t, double target, double tstop, double 
     r->cb_name = NULL;
     r->cv_msg[0] = '\0';
     *tret = t;
-    *flag = CVode(r->mem, target, r->xv, tret, CV_NORMAL);
+    *flag = CVode(r->mem, fmin(r->t_out, tstop), r->xv, tret, CV_ONE_STEP);
     if (*flag < 0) {
         return fail_cvode(r, "CVode", *flag, *tret);
+    }
+    if (++r->steps_since_row > r->opts.max_num_steps) {
+        return fail(r, ATD_ERR_SOLVER, 0, *tret,
+                    "CVODE took more than max_num_steps = %ld steps without reaching the next "
+                    "output time or event (CV_TOO_MUCH_WORK)", r->opts.max_num_steps);
     }
     return ATD_OK;
 }
 
-static int integrate(atd_cv_run *r, double t0, double t_end, double dt)
+/* Emits the SAMPLE rows of the output times the last step passed before the instant of
+ * tret, from CVODE's interpolating polynomial. Stops early, with *t set to the sample time
+ * and *restarted to 1, when the model then announces a time event inside the step: CVODE
+ * is restarted there from the interpolated state. */
+static int sample_step(atd_cv_run *r, double tret, double *t, int *restarted)
+{
+    *restarted = 0;
+    double *xs = N_VGetArrayPointer(r->xs);
+    while (r->t_out < tret - same_instant_tol(tret)) {
+        double ts = r->t_out;
+        /* Without a row callback nobody needs the interpolated state, unless the run goes
+         * back to this sample (below). */
+        int have_xs = r->row != NULL;
+        int flag = have_xs ? CVodeGetDky(r->mem, ts, 0, r->xs) : CV_SUCCESS;
+        if (flag != CV_SUCCESS) {
+            return fail_cvode(r, "CVodeGetDky", flag, ts);
+        }
+        int status = emit(r, ts, xs, ATD_ROW_SAMPLE);
+        if (status != ATD_OK) {
+            return status;
+        }
+        next_output_time(r);
+        double te = INFINITY;
+        if (!cancelled(r)) {
+            status = next_time_event(r, ts, &te);
+            if (status != ATD_OK) {
+                return status;
+            }
+        }
+        if (cancelled(r) || te < tret - same_instant_tol(tret)) {
+            /* Back to the sample: a cancelled run leaves x there, a late time event is
+             * integrated to from there. */
+            flag = have_xs ? CV_SUCCESS : CVodeGetDky(r->mem, ts, 0, r->xs);
+            if (flag != CV_SUCCESS) {
+                return fail_cvode(r, "CVodeGetDky", flag, ts);
+            }
+            N_VScale(1.0, r->xs, r->xv);
+            *t = ts;
+            *restarted = 1;
+            return cancelled(r) ? ATD_OK : reinit(r, ts);
+        }
+    }
+    return ATD_OK;
+}
+
+/* Whether an indicator that fired is exactly zero at (t, x), or not yet of its new sign.
+ * Evaluates the indicators into r->g (counted as root evaluations). */
+static int fired_not_across(atd_cv_run *r, double t, const double *x, int *not_across)
 {
     const atd_model *m = r->model;
+    int rc = m->ops->event_indicators(m->self, t, x, r->g);
+    r->stats.root_evals++;
+    if (rc != 0) {
+        return fail(r, ATD_ERR_MODEL, 1, t, "model event_indicators returned %d", rc);
+    }
+    *not_across = 0;
+    for (size_t i = 0; i < m->ng; i++) {
+        if ((r->roots[i] > 0 && !(r->g[i] > 0.0)) || (r->roots[i] < 0 && !(r->g[i] < 0.0))) {
+            *not_across = 1;
+        }
+    }
+    return ATD_OK;
+}
+
+/* CVODE may return a root at which an indicator that fired is exactly zero. The model's mode
+ * rules compare indicators with zero, so there they cannot tell which side the indicator is
+ * moving to; and CVODE masks an indicator that is zero at its restart, so the crossing would
+ * never be reported again and the model would stay in the wrong mode. The event is then moved
+ * forward by the smallest of a doubling sequence of round-off steps after which every fired
+ * indicator has its new sign, within the current instant and the step CVODE has taken; x is
+ * interpolated there. Where no such point exists the root stays as CVODE found it. */
+static int settle_root(atd_cv_run *r, double *tret)
+{
+    int not_across = 0;
+    int status = fired_not_across(r, *tret, N_VGetArrayPointer(r->xv), &not_across);
+    double tn = *tret;
+    if (status != ATD_OK || !not_across || CVodeGetCurrentTime(r->mem, &tn) != CV_SUCCESS) {
+        return status;
+    }
+    double limit = fmin(tn, *tret + same_instant_tol(*tret));
+    for (double d = 4.0 * DBL_EPSILON * fmax(1.0, fabs(*tret)); *tret + d <= limit; d *= 2.0) {
+        double t1 = *tret + d;
+        int flag = CVodeGetDky(r->mem, t1, 0, r->xs);
+        if (flag != CV_SUCCESS) {
+            return fail_cvode(r, "CVodeGetDky", flag, t1);
+        }
+        status = fired_not_across(r, t1, N_VGetArrayPointer(r->xs), &not_across);
+        if (status != ATD_OK) {
+            return status;
+        }
+        if (!not_across) {
+            N_VScale(1.0, r->xs, r->xv);
+            *tret = t1;
+            return ATD_OK;
+        }
+    }
+    return ATD_OK;
+}
+
+static int integrate(atd_cv_run *r)
+{
+    const atd_model *m = r->model;
+    double t0 = r->t0, t_end = r->t_end;
     int status = update(r, t0, NULL);
     if (status != ATD_OK) {
         return status;
@@ -469,34 +963,34 @@ static int integrate(atd_cv_run *r, double t0, double t_end, double dt)
     if (flag != CV_SUCCESS) {
         return fail_cvode(r, "CVodeInit", flag, t0);
     }
-    const char *step = "CVodeSVtolerances";
+    const char *call = "CVodeSVtolerances";
     flag = CVodeSVtolerances(r->mem, r->opts.rtol, r->abstol);
     if (flag == CV_SUCCESS) {
-        step = "CVodeSetUserData";
+        call = "CVodeSetUserData";
         flag = CVodeSetUserData(r->mem, r);
     }
     if (flag == CV_SUCCESS) {
-        step = "CVodeSetMaxNumSteps";
-        flag = CVodeSetMaxNumSteps(r->mem, r->opts.max_num_steps);
-    }
-    if (flag == CV_SUCCESS) {
-        step = "CVodeSetMaxOrd";
+        call = "CVodeSetMaxOrd";
         flag = CVodeSetMaxOrd(r->mem, r->opts.max_order);
     }
     if (flag == CV_SUCCESS && r->opts.max_step_s > 0.0) {
-        step = "CVodeSetMaxStep";
+        call = "CVodeSetMaxStep";
         flag = CVodeSetMaxStep(r->mem, r->opts.max_step_s);
     }
     if (flag == CV_SUCCESS && r->opts.initial_step_s > 0.0) {
-        step = "CVodeSetInitStep";
+        call = "CVodeSetInitStep";
         flag = CVodeSetInitStep(r->mem, r->opts.initial_step_s);
     }
     if (flag == CV_SUCCESS) {
-        step = "CVodeSetLinearSolver";
+        call = "CVodeSetLinearSolver";
         flag = CVodeSetLinearSolver(r->mem, r->ls, r->jac);
     }
+    if (flag == CV_SUCCESS && r->opts.kernels == ATD_CVODE_TUNED) {
+        call = "CVodeSetLinSysFn";
+        flag = CVodeSetLinSysFn(r->mem, cv_linsys);
+    }
     if (flag == CV_SUCCESS && m->ng > 0) {
-        step = "CVodeRootInit";
+        call = "CVodeRootInit";
         flag = CVodeRootInit(r->mem, (int)m->ng, cv_roots);
         /* Indicators that sit exactly at zero after an event are expected (a locked clutch
          * has zero slip); CVODE masks them and need not warn. */
@@ -505,71 +999,84 @@ static int integrate(atd_cv_run *r, double t0, double t_end, double dt)
         }
     }
     if (flag != CV_SUCCESS) {
-        return fail_cvode(r, step, flag, t0);
+        return fail_cvode(r, call, flag, t0);
     }
 
-    status = emit(r, t0, ATD_ROW_SAMPLE);
+    status = emit(r, t0, N_VGetArrayPointer(r->xv), ATD_ROW_SAMPLE);
     if (status != ATD_OK || t_end == t0) {
         return status;
     }
 
     double t = t0;
-    long k = 1;
-    double t_out = output_time(t0, t_end, dt, k);
+    r->k = 0;
+    next_output_time(r);
     for (;;) {
-        if (r->opts.cancel != NULL && *r->opts.cancel != 0) {
+        if (cancelled(r)) {
             return fail(r, ATD_ERR_INTERRUPTED, 0, t, "run interrupted by the cancel flag");
         }
-        double te = m->ops->next_time_event != NULL ? m->ops->next_time_event(m->self, t)
-                                                     : INFINITY;
-        if (!(te > t)) {
-            return fail(r, ATD_ERR_MODEL, 0, t,
-                        "model next_time_event returned %.17g, not a time after t", te);
+        double te;
+        status = next_time_event(r, t, &te);
+        if (status != ATD_OK) {
+            return status;
         }
-        if (te > t_end) {
-            te = INFINITY;
-        }
-        double tstop = fmin(te, t_end);
-        double target = fmin(t_out, tstop);
-        flag = CV_SUCCESS;
-        if (target - t > same_instant_tol(t)) {
-            double tret = t;
-            status = advance(r, t, target, tstop, &tret, &flag);
-            if (status != ATD_OK) {
-                return status;
-            }
-            if (flag == CV_ROOT_RETURN) {
-                flag = CVodeGetRootInfo(r->mem, r->roots);
-                if (flag != CV_SUCCESS) {
-                    return fail_cvode(r, "CVodeGetRootInfo", flag, tret);
-                }
-                int with_time = te - tret <= same_instant_tol(tret);
-                t = with_time ? fmax(tret, te) : tret;
-                status = handle_event(r, t, r->roots, with_time);
-                if (status != ATD_OK) {
-                    return status;
-                }
-                continue;
-            }
-            t = tret;
-        } else {
-            /* The target is this instant: nothing to integrate. */
-            t = fmax(t, target);
-        }
+        /* What falls on the current instant: a time event the model announces only now,
+         * then the sample. */
         if (te - t <= same_instant_tol(t)) {
             t = fmax(t, te);
             status = handle_event(r, t, NULL, 1);
             if (status != ATD_OK) {
                 return status;
             }
+            continue;
         }
-        if (t_out - t <= same_instant_tol(t)) {
-            t = fmax(t, t_out);
-            status = emit(r, t, ATD_ROW_SAMPLE);
-            if (status != ATD_OK || t_out >= t_end) {
+        if (r->t_out - t <= same_instant_tol(t)) {
+            t = fmax(t, r->t_out);
+            status = emit(r, t, N_VGetArrayPointer(r->xv), ATD_ROW_SAMPLE);
+            if (status != ATD_OK || r->t_out >= t_end) {
                 return status;
             }
-            t_out = output_time(t0, t_end, dt, ++k);
+            next_output_time(r);
+            continue;
+        }
+        double tret = t;
+        status = step(r, t, fmin(te, t_end), &tret, &flag);
+        int restarted = 0;
+        if (status == ATD_OK) {
+            status = sample_step(r, tret, &t, &restarted);
+        }
+        if (status != ATD_OK || restarted) {
+            if (status == ATD_OK) {
+                continue;
+            }
+            return status;
+        }
+        if (flag == CV_ROOT_RETURN) {
+            flag = CVodeGetRootInfo(r->mem, r->roots);
+            if (flag != CV_SUCCESS) {
+                return fail_cvode(r, "CVodeGetRootInfo", flag, tret);
+            }
+            int with_time = te - tret <= same_instant_tol(tret);
+            if (!with_time) {
+                status = settle_root(r, &tret);
+                if (status != ATD_OK) {
+                    return status;
+                }
+            }
+            t = with_time ? fmax(tret, te) : tret;
+            status = handle_event(r, t, r->roots, with_time);
+            if (status != ATD_OK) {
+                return status;
+            }
+            continue;
+        }
+        t = tret;
+        /* The stop time reached: the time event, asked for before the step. */
+        if (te - t <= same_instant_tol(t)) {
+            t = fmax(t, te);
+            status = handle_event(r, t, NULL, 1);
+            if (status != ATD_OK) {
+                return status;
+            }
         }
     }
 }
@@ -584,18 +1091,28 @@ static int create_workspace(atd_cv_run *r, double *x)
         r->sunctx = NULL;
         return atd_ctx_error(r->ctx, ATD_ERR_NOMEM, "cannot create the SUNDIALS context");
     }
+    int tuned = r->opts.kernels == ATD_CVODE_TUNED;
     r->xv = N_VMake_Serial(nx, x, r->sunctx);
+    /* CVODE clones its vectors from xv, and xs is a clone too, so all get the same
+     * operations (cvode_vector.c). */
+    if (r->xv != NULL && tuned && atd_cv_vector_use_fast_ops(r->xv) != 0) {
+        N_VDestroy(r->xv);
+        r->xv = NULL;
+    }
+    r->xs = r->xv != NULL ? N_VClone(r->xv) : NULL;
     r->abstol = N_VNew_Serial(nx, r->sunctx);
     r->y = malloc((m->ny > 0 ? m->ny : 1) * sizeof *r->y);
     r->roots = malloc((m->ng > 0 ? m->ng : 1) * sizeof *r->roots);
+    r->g = malloc((m->ng > 0 ? m->ng : 1) * sizeof *r->g);
     if (r->xv != NULL && r->abstol != NULL) {
         r->jac = SUNDenseMatrix(nx, nx, r->sunctx);
     }
     if (r->jac != NULL) {
-        r->ls = SUNLinSol_Dense(r->xv, r->jac, r->sunctx);
+        r->ls = tuned ? sls_create(nx, r->sunctx) : SUNLinSol_Dense(r->xv, r->jac, r->sunctx);
     }
     r->mem = CVodeCreate(CV_BDF, r->sunctx);
-    if (r->xv == NULL || r->abstol == NULL || r->y == NULL || r->roots == NULL ||
+    if (r->xv == NULL || r->xs == NULL || r->abstol == NULL || r->y == NULL || r->roots == NULL ||
+        r->g == NULL ||
         r->jac == NULL || r->ls == NULL || r->mem == NULL) {
         return atd_ctx_error(r->ctx, ATD_ERR_NOMEM,
                              "cannot allocate the CVODE workspace for %zu states", m->nx);
@@ -622,6 +1139,9 @@ static void destroy_workspace(atd_cv_run *r)
     if (r->abstol != NULL) {
         N_VDestroy(r->abstol);
     }
+    if (r->xs != NULL) {
+        N_VDestroy(r->xs);
+    }
     if (r->xv != NULL) {
         N_VDestroy(r->xv); /* does not free the caller's x */
     }
@@ -630,6 +1150,7 @@ static void destroy_workspace(atd_cv_run *r)
     }
     free(r->y);
     free(r->roots);
+    free(r->g);
 }
 
 static int check_opts(atd_ctx *ctx, const atd_solver_opts *o)
@@ -664,6 +1185,12 @@ static int check_opts(atd_ctx *ctx, const atd_solver_opts *o)
         return atd_ctx_error(ctx, ATD_ERR_INVALID,
                              "solver max_events_per_instant = %d must be >= 1",
                              o->max_events_per_instant);
+    }
+    if (o->kernels != ATD_CVODE_TUNED && o->kernels != ATD_CVODE_STOCK) {
+        return atd_ctx_error(ctx, ATD_ERR_INVALID,
+                             "solver kernels = %d must be ATD_CVODE_TUNED (%d) or "
+                             "ATD_CVODE_STOCK (%d)", (int)o->kernels, (int)ATD_CVODE_TUNED,
+                             (int)ATD_CVODE_STOCK);
     }
     if (o->max_events < 0) {
         return atd_ctx_error(ctx, ATD_ERR_INVALID,
@@ -754,6 +1281,7 @@ void atd_solver_opts_default(atd_solver_opts *o)
         .max_order = 5,
         .max_events_per_instant = 50,
         .max_events = 1000000,
+        .kernels = ATD_CVODE_TUNED,
         .cancel = NULL,
     };
 }
@@ -793,7 +1321,10 @@ int atd_simulate(atd_ctx *ctx, const atd_model *model, double t0, double t_end,
 
     status = create_workspace(&r, x);
     if (status == ATD_OK) {
-        status = integrate(&r, t0, t_end, output_interval_s);
+        r.t0 = t0;
+        r.t_end = t_end;
+        r.dt = output_interval_s;
+        status = integrate(&r);
         absorb_counters(&r);
     }
     destroy_workspace(&r);

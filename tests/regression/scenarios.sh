@@ -1,0 +1,25 @@
+#!/bin/sh
+# Runs every scenario shipped (scenarios/*.cfg) and every test scenario (tests/scenarios/*.cfg)
+# through the CLI: each must succeed, write its CSV and report an energy residual. In the
+# sanitizer build this puts every scenario under AddressSanitizer and UBSan.
+# usage: sh scenarios.sh ATDRIVE SOURCE_DIR WORK_DIR
+set -u
+cli=$1
+src=$2
+work=$3
+rm -rf "$work"
+mkdir -p "$work"
+passed=0
+failed=0
+for f in "$src"/scenarios/*.cfg "$src"/tests/scenarios/*.cfg; do
+    name=$(basename "$f" .cfg)
+    if out=$("$cli" run "$f" --out "$work" --quiet 2>&1) && [ -s "$work/$name.csv" ] &&
+        printf '%s' "$out" | grep -q 'energy residual'; then
+        passed=$((passed + 1))
+    else
+        failed=$((failed + 1))
+        echo "FAIL: $name: $out" >&2
+    fi
+done
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ] && [ "$passed" -gt 0 ]
