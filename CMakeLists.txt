@@ -64,6 +64,18 @@ target_link_libraries(atdrive_obj PRIVATE PkgConfig::LIBCONFIG PkgConfig::PLPLOT
 set(ATD_PRIVATE_LIBS PkgConfig::LIBCONFIG PkgConfig::PLPLOT PkgConfig::MATIO ${SUNDIALS_LIBRARIES}
     ${MATH_LIBRARY})
 
+# Batch runs (src/model/batch.c) spread their variants over the cores with OpenMP when the
+# compiler has it; without it they run one after the other.
+find_package(OpenMP COMPONENTS C)
+set(ATD_PC_OPENMP_LIBS "")
+if(OpenMP_C_FOUND)
+  target_link_libraries(atdrive_obj PRIVATE OpenMP::OpenMP_C)
+  list(APPEND ATD_PRIVATE_LIBS OpenMP::OpenMP_C)
+  foreach(lib ${OpenMP_C_LIB_NAMES})
+    string(APPEND ATD_PC_OPENMP_LIBS " -l${lib}")
+  endforeach()
+endif()
+
 add_library(atdrive_static STATIC $<TARGET_OBJECTS:atdrive_obj>)
 set_target_properties(atdrive_static PROPERTIES OUTPUT_NAME atdrive EXPORT_NAME atdrive_static)
 add_library(atdrive_shared SHARED $<TARGET_OBJECTS:atdrive_obj>)
@@ -75,7 +87,7 @@ foreach(t atdrive_static atdrive_shared)
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 endforeach()
 target_link_libraries(atdrive_static PUBLIC $<BUILD_INTERFACE:${ATD_PRIVATE_LIBS}>
-  $<INSTALL_INTERFACE:${SUNDIALS_LIBRARIES};${MATH_LIBRARY};config;plplot;matio>)
+  $<INSTALL_INTERFACE:${SUNDIALS_LIBRARIES};${MATH_LIBRARY};config;plplot;matio;${OpenMP_C_LIBRARIES}>)
 target_link_libraries(atdrive_shared PRIVATE ${ATD_PRIVATE_LIBS})
 add_library(atdrive::atdrive ALIAS atdrive_shared)
 add_library(atdrive::atdrive_static ALIAS atdrive_static)

@@ -1,21 +1,43 @@
-/* atdrive benchmark: wall time (median of repeated runs) of every paper scenario and of a
- * 10,000-point converter map, with solver counters. Every time is also given as a ratio to a
- * calibration workload measured in the same process just before (a fixed floating-point loop),
- * so numbers from a shared or different machine compare as ratios.
+/* atdrive benchmark: one command for the performance figures of docs/performance.md.
  *
- * usage: atdrive-bench [--repeat N] [--csv FILE] [--scenarios DIR] */
+ *   atdrive-bench [--repeat N] [--batch N] [--csv FILE] [--scenarios DIR]
+ *
+ * It measures, in this order and in one process:
+ *  1. the machine and a calibration workload (a fixed floating-point loop): every time is
+ *     also given as a ratio to it, so that numbers from a loaded or different machine
+ *     compare;
+ *  2. the cost of one evaluation of the full driveline's derivatives, indicators, outputs and
+ *     Jacobian in isolation (median over states along fig11_engine_braking);
+ *  3. every paper scenario with CVODE at its default tolerances: wall time (median of N runs)
+ *     with all output rows, with the final row only, and with SUNDIALS' stock kernels (the
+ *     reference path, interleaved with the tuned runs so that both see the same load), the
+ *     solver counters, the wall time per RHS evaluation and the share of the wall time that
+ *     the model evaluations account for (counts times isolated costs);
+ *  4. the fixed-step mode at h = 1 ms on the driveline scenarios: median and worst cost per
+ *     step (the worst both in one run and as the worst over steps of the per-step minimum
+ *     over the repeats, which removes preemption by other processes);
+ *  5. a batch of variants of fig11_engine_braking on one thread and on two;
+ *  6. the converter map: 10,000 steady points.
+ * Results go to a table on stdout and to a CSV (one line per case and metric). */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <sys/utsname.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "atdrive/assembly.h"
+#include "atdrive/batch.h"
 #include "atdrive/converter.h"
 #include "atdrive/scenario.h"
+#include "atdrive/solver.h"
 #include "atdrive/status.h"
+
+#define MAX_REPEAT 1000
+#define FIXED_STEP_S 1e-3
 
 static double now_s(void)
 {
@@ -30,9 +52,10 @@ static int cmp_double(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-static double median(double *v, int n)
+/* Median of v[n] (sorts v). */
+static double median(double *v, size_t n)
 {
-    qsort(v, (size_t)n, sizeof *v, cmp_double);
+    qsort(v, n, sizeof *v, cmp_double);
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
@@ -53,107 +76,536 @@ static double calibration_s(void)
     return now_s() - t0;
 }
 
+typedef struct bench {
+    FILE *csv;
+    double cal_s;
+    int repeat;
+    long batch;
+    const char *dir;
+    atd_ctx *ctx;
+} bench;
+
+static void record(const bench *b, const char *what, const char *metric, double value,
+                   const char *unit)
+{
+    fprintf(b->csv, "%s,%s,%.9g,%s\n", what, metric, value, unit);
+}
+
+/* One line describing the machine: kernel, CPU model, online CPUs, load average. */
+static void describe_machine(char *buf, size_t len)
+{
+    struct utsname u;
+    char model[256] = "unknown CPU", load[64] = "?";
+    if (uname(&u) != 0) {
+        snprintf(u.sysname, sizeof u.sysname, "?");
+        u.release[0] = u.machine[0] = '\0';
+    }
+    FILE *f = fopen("/proc/cpuinfo", "r");
+    char line[512];
+    while (f != NULL && fgets(line, sizeof line, f) != NULL) {
+        if (strncmp(line, "model name", 10) == 0 && strchr(line, ':') != NULL) {
+            snprintf(model, sizeof model, "%s", strchr(line, ':') + 2);
+            model[strcspn(model, "\n")] = '\0';
+            break;
+        }
+    }
+    if (f != NULL) {
+        fclose(f);
+    }
+    f = fopen("/proc/loadavg", "r");
+    if (f != NULL && fgets(load, sizeof load, f) != NULL) {
+        load[strcspn(load, " ")] = '\0';
+    }
+    if (f != NULL) {
+        fclose(f);
+    }
+    snprintf(buf, len, "%s %s %s, %s, %ld CPUs online, load average %s", u.sysname, u.release,
+             u.machine, model, sysconf(_SC_NPROCESSORS_ONLN), load);
+}
+
+static atd_scenario *load(const bench *b, const char *name)
+{
+    char path[2048];
+    snprintf(path, sizeof path, "%s/%s.cfg", b->dir, name);
+    atd_scenario *s = atd_scenario_load(b->ctx, path);
+    if (s == NULL) {
+        fprintf(stderr, "atdrive-bench: %s\n", atd_ctx_message(b->ctx));
+    }
+    return s;
+}
+
+static int discard_row(void *user, double t, const double *y, size_t ny, atd_row_kind kind)
+{
+    (void)user;
+    (void)t;
+    (void)y;
+    (void)ny;
+    (void)kind;
+    return 0;
+}
+
+/* ---- 2. model evaluations in isolation ---------------------------------------------------- */
+
+typedef struct eval_costs {
+    double rhs_s, g_s, y_s, jac_s, dq_jac_s; /* per call [s] */
+} eval_costs;
+
+/* Median cost of one call of each model function of the full driveline, over states along
+ * fig11_engine_braking (gears 1-4, fuel cut, reverse flow). The difference-quotient
+ * Jacobian is the one a solver forms without the model's: nx derivative calls. */
+static int measure_evals(const bench *b, eval_costs *c)
+{
+    atd_scenario *s = load(b, "fig11_engine_braking");
+    atd_assembly *a = s != NULL ? atd_assembly_create(b->ctx, s) : NULL;
+    if (a == NULL) {
+        atd_scenario_destroy(s);
+        return -1;
+    }
+    const atd_model *m = atd_assembly_model(a);
+    size_t n = m->nx;
+    double *x = calloc(n * (n + 4) + m->ng + m->ny, sizeof *x);
+    if (x == NULL || atd_assembly_initial_state(a, x) != ATD_OK) {
+        free(x);
+        atd_assembly_destroy(a);
+        atd_scenario_destroy(s);
+        return -1;
+    }
+    double *f = x + n, *xp = x + 2 * n, *f1 = x + 3 * n, *jac = x + 4 * n;
+    double *g = jac + n * n, *y = g + m->ng;
+    static const double stops[] = {3.0, 8.0, 14.0, 21.0, 25.0, 33.0, 42.0, 49.0};
+    enum { N_STOPS = sizeof stops / sizeof stops[0], CALLS = 20000, JAC_CALLS = 2000 };
+    double r_rhs[N_STOPS], r_g[N_STOPS], r_y[N_STOPS], r_jac[N_STOPS], r_dq[N_STOPS];
+    double t = 0.0, sink = 0.0;
+    for (size_t k = 0; k < N_STOPS; k++) {
+        atd_simulate(b->ctx, m, t, stops[k], 1.0, x, &s->solver, NULL, NULL, NULL);
+        t = stops[k];
+        /* A tiny change of the flow per call keeps the compiler and the CPU from reusing a
+         * result. */
+        double t0 = now_s();
+        for (int i = 0; i < CALLS; i++) {
+            x[3] *= 1.0 + 1e-15;
+            m->ops->derivatives(m->self, t, x, f);
+            sink += f[0];
+        }
+        r_rhs[k] = (now_s() - t0) / CALLS;
+        t0 = now_s();
+        for (int i = 0; i < CALLS; i++) {
+            x[3] *= 1.0 + 1e-15;
+            m->ops->event_indicators(m->self, t, x, g);
+            sink += g[0];
+        }
+        r_g[k] = (now_s() - t0) / CALLS;
+        t0 = now_s();
+        for (int i = 0; i < CALLS; i++) {
+            x[3] *= 1.0 + 1e-15;
+            m->ops->outputs(m->self, t, x, y);
+            sink += y[1];
+        }
+        r_y[k] = (now_s() - t0) / CALLS;
+        m->ops->derivatives(m->self, t, x, f);
+        t0 = now_s();
+        for (int i = 0; i < JAC_CALLS; i++) {
+            m->ops->jacobian(m->self, t, x, f, jac);
+            sink += jac[0];
+        }
+        r_jac[k] = (now_s() - t0) / JAC_CALLS;
+        t0 = now_s();
+        for (int i = 0; i < JAC_CALLS; i++) {
+            for (size_t j = 0; j < n; j++) {
+                memcpy(xp, x, n * sizeof *xp);
+                xp[j] += 1e-7 * fmax(fabs(x[j]), m->x_nominal[j]);
+                m->ops->derivatives(m->self, t, xp, f1);
+                sink += f1[j];
+            }
+        }
+        r_dq[k] = (now_s() - t0) / JAC_CALLS;
+    }
+    c->rhs_s = median(r_rhs, N_STOPS);
+    c->g_s = median(r_g, N_STOPS);
+    c->y_s = median(r_y, N_STOPS);
+    c->jac_s = median(r_jac, N_STOPS);
+    c->dq_jac_s = median(r_dq, N_STOPS);
+    if (sink == 12345.678) {
+        printf("(unlikely)\n");
+    }
+    free(x);
+    atd_assembly_destroy(a);
+    atd_scenario_destroy(s);
+    return 0;
+}
+
+/* ---- 3. variable-step runs ---------------------------------------------------------------- */
+
 static const char *const scenarios[] = {"fig04_rig_lockup", "fig04_rig_open",
                                         "fig07_accel_lockup", "fig07_accel_no_lockup",
                                         "fig11_engine_braking", "fig11_neutral_coast"};
+#define N_SCENARIOS (sizeof scenarios / sizeof scenarios[0])
+
+/* Wall time of one complete scenario run (assembly, initial state, integration, rows). */
+static double timed_run(const bench *b, const atd_scenario *s, int rows, atd_run_result *r,
+                        int *status)
+{
+    double t0 = now_s();
+    int rc = atd_run_scenario(b->ctx, s, rows ? discard_row : NULL, NULL, r);
+    double w = now_s() - t0;
+    if (rc != ATD_OK) {
+        fprintf(stderr, "atdrive-bench: %s: %s\n", s->name, atd_ctx_message(b->ctx));
+        *status = 1;
+    }
+    return w;
+}
+
+static int run_scenarios(const bench *b, const eval_costs *c)
+{
+    printf("\nVariable step (CVODE, default tolerances rtol = atol = 1e-8), median of %d runs; "
+           "'stock' = SUNDIALS' own vector\noperations, dense LU and difference-quotient "
+           "Jacobian, run interleaved with the tuned path:\n", b->repeat);
+    printf("%-22s %5s %8s %8s %8s %7s %7s %7s %5s %5s %5s %4s %5s %6s %6s\n", "case", "sim s",
+           "wall ms", "final", "stock", "speedup", "x calib", "x real", "steps", "rhs", "jac",
+           "evts", "rows", "us/rhs", "model");
+    double *w_rows = malloc(3 * sizeof(double) * (size_t)b->repeat);
+    if (w_rows == NULL) {
+        return 1;
+    }
+    double *w_final = w_rows + b->repeat, *w_stock = w_rows + 2 * b->repeat;
+    int status = 0;
+    for (size_t k = 0; k < N_SCENARIOS; k++) {
+        atd_scenario *s = load(b, scenarios[k]);
+        if (s == NULL) {
+            status = 1;
+            continue;
+        }
+        atd_scenario stock = *s;
+        stock.solver.kernels = ATD_CVODE_STOCK;
+        atd_run_result r, rf, rs;
+        for (int i = 0; i < b->repeat; i++) {
+            w_rows[i] = timed_run(b, s, 1, &r, &status);
+            w_final[i] = timed_run(b, s, 0, &rf, &status);
+            w_stock[i] = timed_run(b, &stock, 1, &rs, &status);
+        }
+        double med = median(w_rows, (size_t)b->repeat);
+        double med_f = median(w_final, (size_t)b->repeat);
+        double med_s = median(w_stock, (size_t)b->repeat);
+        const atd_solver_stats *st = &r.stats;
+        long events = st->state_events + st->time_events;
+        /* The model's share: its evaluations at their isolated driveline costs (the rig's
+         * are cheaper, so there it is an upper bound). */
+        double model_s = (double)st->rhs_evals * c->rhs_s + (double)st->root_evals * c->g_s +
+                         (double)st->rows * c->y_s + (double)st->jac_evals * c->jac_s;
+        int driveline = s->kind == ATD_SCENARIO_DRIVELINE;
+        printf("%-22s %5.0f %8.3f %8.3f %8.3f %6.2fx %7.3f %7.0f %5ld %5ld %5ld %4ld %5ld %6.3f "
+               "%5.0f%%%s\n", scenarios[k], s->duration_s, med * 1e3, med_f * 1e3, med_s * 1e3,
+               med_s / med, med / b->cal_s, s->duration_s / med, st->steps, st->rhs_evals,
+               st->jac_evals, events, st->rows, med / (double)st->rhs_evals * 1e6,
+               100.0 * model_s / med, driveline ? "" : " (<)");
+        record(b, scenarios[k], "simulated", s->duration_s, "s");
+        record(b, scenarios[k], "wall_median", med, "s");
+        record(b, scenarios[k], "wall_median_final_row_only", med_f, "s");
+        record(b, scenarios[k], "wall_median_stock_kernels", med_s, "s");
+        record(b, scenarios[k], "speedup_vs_stock_kernels", med_s / med, "-");
+        record(b, scenarios[k], "ratio_to_calibration", med / b->cal_s, "-");
+        record(b, scenarios[k], "real_time_factor", s->duration_s / med, "-");
+        record(b, scenarios[k], "steps", (double)st->steps, "-");
+        record(b, scenarios[k], "rhs_evals", (double)st->rhs_evals, "-");
+        record(b, scenarios[k], "jac_evals", (double)st->jac_evals, "-");
+        record(b, scenarios[k], "root_evals", (double)st->root_evals, "-");
+        record(b, scenarios[k], "newton_iters", (double)st->nonlin_iters, "-");
+        record(b, scenarios[k], "lin_setups", (double)st->lin_setups, "-");
+        record(b, scenarios[k], "state_events", (double)st->state_events, "-");
+        record(b, scenarios[k], "time_events", (double)st->time_events, "-");
+        record(b, scenarios[k], "rows", (double)st->rows, "-");
+        record(b, scenarios[k], "wall_per_rhs", med / (double)st->rhs_evals, "s");
+        record(b, scenarios[k], "model_evaluation_share", model_s / med, "-");
+        record(b, scenarios[k], "steps_stock_kernels", (double)rs.stats.steps, "-");
+        record(b, scenarios[k], "rhs_evals_stock_kernels", (double)rs.stats.rhs_evals, "-");
+        atd_scenario_destroy(s);
+    }
+    printf("  wall ms: whole run with every output row; final: final row only; x real: "
+           "simulated / wall time;\n  us/rhs: wall time per RHS evaluation; model: share of "
+           "the wall time in model evaluations\n  (counts x isolated costs; (<): rig, "
+           "priced at driveline costs, an upper bound).\n");
+    free(w_rows);
+    return status;
+}
+
+/* ---- 4. fixed step ------------------------------------------------------------------------ */
+
+/* Per-step cost of the fixed-step mode on one scenario: each repeat times every step of a
+ * whole run. */
+static int run_fixed(const bench *b, const char *name)
+{
+    atd_scenario *s = load(b, name);
+    atd_assembly *a = s != NULL ? atd_assembly_create(b->ctx, s) : NULL;
+    if (a == NULL) {
+        atd_scenario_destroy(s);
+        return 1;
+    }
+    const atd_model *m = atd_assembly_model(a);
+    atd_fixed_opts o;
+    atd_fixed_opts_default(&o);
+    o.step_s = FIXED_STEP_S;
+    atd_fixed *f = atd_fixed_create(b->ctx, m, &o);
+    size_t n_steps = (size_t)ceil(s->duration_s / o.step_s - 1e-9);
+    int reps = b->repeat < 7 ? b->repeat : 7;
+    double *per = malloc(sizeof(double) * n_steps * 3);
+    double *x0 = calloc(m->nx, sizeof *x0);
+    int status = f == NULL || per == NULL || x0 == NULL;
+    double *best = per + n_steps, *sorted = per + 2 * n_steps;
+    double worst_raw = 0.0, run_med[7];
+    long event_steps = 0;
+    for (size_t i = 0; !status && i < n_steps; i++) {
+        best[i] = INFINITY;
+    }
+    for (int rep = 0; !status && rep < reps; rep++) {
+        atd_assembly_initial_state(a, x0);
+        status = atd_fixed_start(f, s->t_start_s, s->t_start_s + s->duration_s,
+                                 s->output_interval_s, x0, discard_row, NULL) != ATD_OK;
+        long events_before = 0;
+        for (size_t i = 0; !status && i < n_steps; i++) {
+            double t0 = now_s();
+            status = atd_fixed_step(f) != ATD_OK;
+            per[i] = now_s() - t0;
+            best[i] = fmin(best[i], per[i]);
+            worst_raw = fmax(worst_raw, per[i]);
+            if (rep == 0) {
+                atd_solver_stats st;
+                atd_fixed_get_stats(f, &st);
+                long ev = st.state_events + st.time_events;
+                event_steps += ev != events_before;
+                events_before = ev;
+            }
+        }
+        memcpy(sorted, per, n_steps * sizeof *sorted);
+        run_med[rep] = median(sorted, n_steps);
+    }
+    if (status) {
+        fprintf(stderr, "atdrive-bench: fixed step %s: %s\n", name, atd_ctx_message(b->ctx));
+    } else {
+        double med = median(run_med, (size_t)reps);
+        memcpy(sorted, best, n_steps * sizeof *sorted);
+        double med_best = median(sorted, n_steps);
+        double worst_best = sorted[n_steps - 1];
+        double p999 = sorted[(size_t)(0.999 * (double)(n_steps - 1))];
+        printf("%-22s %7.3f %7.3f %7.3f %7.3f %6.2f %8.0f %7ld\n", name, med * 1e6,
+               med_best * 1e6, p999 * 1e6, worst_best * 1e6, worst_best / med_best,
+               o.step_s / med, event_steps);
+        printf("%-22s (worst single step of all runs, with preemption: %.1f us)\n", "",
+               worst_raw * 1e6);
+        record(b, name, "fixed_step", o.step_s, "s");
+        record(b, name, "fixed_step_cost_median", med, "s");
+        record(b, name, "fixed_step_cost_median_of_minima", med_best, "s");
+        record(b, name, "fixed_step_cost_p99_9_of_minima", p999, "s");
+        record(b, name, "fixed_step_cost_worst_of_minima", worst_best, "s");
+        record(b, name, "fixed_step_worst_over_median", worst_best / med_best, "-");
+        record(b, name, "fixed_step_cost_worst_raw", worst_raw, "s");
+        record(b, name, "fixed_step_real_time_factor", o.step_s / med, "-");
+        record(b, name, "fixed_steps_with_events", (double)event_steps, "-");
+    }
+    free(per);
+    free(x0);
+    atd_fixed_destroy(f);
+    atd_assembly_destroy(a);
+    atd_scenario_destroy(s);
+    return status;
+}
+
+/* ---- 5. batch ------------------------------------------------------------------------------ */
+
+/* Variant i of the batch: vehicle mass from 90 % to 110 % of the base, in a pattern that
+ * is deterministic and spreads over the whole range. */
+static int batch_variant(void *user, size_t i, atd_scenario *s)
+{
+    const long *n = user;
+    double u = (double)((i * 7919) % (size_t)*n) / (double)(*n > 1 ? *n - 1 : 1);
+    s->vehicle.mass_kg *= 0.9 + 0.2 * u;
+    s->vehicle.drag_coeff *= 1.05 - 0.1 * u;
+    return ATD_OK;
+}
+
+/* Processor time of this process [s] (all its threads). */
+static double cpu_s(void)
+{
+    struct rusage u;
+    getrusage(RUSAGE_SELF, &u);
+    return (double)(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+           1e-6 * (double)(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+/* Rounds of the batch comparison: one thread and two threads alternate, so that both see the
+ * same load on a shared machine; the medians are compared. */
+#define BATCH_ROUNDS 3
+
+static int run_batch(const bench *b)
+{
+    atd_scenario *s = load(b, "fig11_engine_braking");
+    atd_batch_result *res = malloc(sizeof *res * (size_t)b->batch);
+    if (s == NULL || res == NULL) {
+        free(res);
+        atd_scenario_destroy(s);
+        return 1;
+    }
+    long n = b->batch;
+    size_t ny, c_speed = 0;
+    const atd_var *vars = atd_scenario_outputs(s->kind, &ny);
+    while (c_speed + 1 < ny && c_speed + 1 < 64 &&
+           strcmp(vars[c_speed].name, "vehicle_speed_m_s") != 0) {
+        c_speed++;
+    }
+    double w1[BATCH_ROUNDS], w2[BATCH_ROUNDS], cores[BATCH_ROUNDS], sum[2] = {0.0, 0.0};
+    int status = 0;
+    for (int round = 0; round < BATCH_ROUNDS && !status; round++) {
+        for (int threads = 1; threads <= 2 && !status; threads++) {
+            double t0 = now_s(), c0 = cpu_s();
+            status = atd_run_batch(b->ctx, s, (size_t)n, batch_variant, &n, threads, res) !=
+                     ATD_OK;
+            double w = now_s() - t0;
+            /* Processor time over wall time: 2 when both cores worked for the batch, less
+             * when other processes held one (then the speed-up says more about the machine
+             * than about the code). */
+            if (threads == 1) {
+                w1[round] = w;
+            } else {
+                w2[round] = w;
+                cores[round] = (cpu_s() - c0) / w;
+            }
+            /* The final vehicle speeds of all variants, summed in index order. */
+            double total = 0.0;
+            for (long i = 0; !status && i < n; i++) {
+                total += res[i].run.final_row[c_speed];
+            }
+            if (round == 0) {
+                sum[threads - 1] = total;
+            } else if (total != sum[threads - 1]) {
+                status = 1;
+            }
+        }
+    }
+    if (status) {
+        fprintf(stderr, "atdrive-bench: batch: %s\n", atd_ctx_message(b->ctx));
+    } else {
+        double m1 = median(w1, BATCH_ROUNDS), m2 = median(w2, BATCH_ROUNDS);
+        double mc = median(cores, BATCH_ROUNDS);
+        printf("%ld variants of fig11_engine_braking (final row only), median of %d rounds: 1 "
+               "thread %.3f s (%.3f ms per run), 2 threads %.3f s: speed-up %.2fx%s;\n  "
+               "processor time / wall time with 2 threads %.2f (2.00: both cores were free); "
+               "same results on 1 and 2 threads: %s\n", n, BATCH_ROUNDS, m1,
+               m1 / (double)n * 1e3, m2, m1 / m2,
+               atd_batch_parallel() ? "" : " (built without OpenMP)", mc,
+               sum[0] == sum[1] ? "yes" : "NO");
+        record(b, "batch_fig11", "variants", (double)n, "-");
+        record(b, "batch_fig11", "wall_1_thread", m1, "s");
+        record(b, "batch_fig11", "wall_2_threads", m2, "s");
+        record(b, "batch_fig11", "speedup_2_threads", m1 / m2, "-");
+        record(b, "batch_fig11", "cores_used_2_threads", mc, "-");
+    }
+    free(res);
+    atd_scenario_destroy(s);
+    return status || sum[0] != sum[1];
+}
+
+/* ---- 6. converter map ---------------------------------------------------------------------- */
+
+static int run_map(const bench *b, double *times)
+{
+    atd_tc_params p;
+    atd_tc_params_default(&p);
+    atd_tc tc;
+    if (atd_tc_init(b->ctx, &tc, &p) != ATD_OK) {
+        return 1;
+    }
+    const int npts = 10000;
+    double checksum = 0.0;
+    for (int i = 0; i < b->repeat; i++) {
+        double t0 = now_s();
+        for (int j = 0; j < npts; j++) {
+            atd_tc_steady_point pt;
+            double wp = 209.43951023931953;
+            atd_tc_steady(&tc, wp, wp * 2.0 * j / (npts - 1), &pt);
+            checksum += pt.flow_m3_s;
+        }
+        times[i] = now_s() - t0;
+    }
+    double med = median(times, (size_t)b->repeat);
+    printf("\nconverter map, 10,000 steady points: %.3f ms (median), %.3g points/s, %.3f x "
+           "calib (checksum %.6g)\n", med * 1e3, npts / med, med / b->cal_s, checksum);
+    record(b, "map_10000", "wall_median", med, "s");
+    record(b, "map_10000", "points_per_s", npts / med, "1/s");
+    record(b, "map_10000", "ratio_to_calibration", med / b->cal_s, "-");
+    return 0;
+}
 
 int main(int argc, char **argv)
 {
-    int repeat = 21;
+    bench b = {.repeat = 21, .batch = 1000, .dir = ATD_SOURCE_DIR "/scenarios"};
     const char *csv_path = "bench_results.csv";
-    const char *dir = ATD_SOURCE_DIR "/scenarios";
     for (int i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--repeat") == 0 && i + 1 < argc) {
-            repeat = atoi(argv[++i]);
+            b.repeat = atoi(argv[++i]);
+        } else if (strcmp(argv[i], "--batch") == 0 && i + 1 < argc) {
+            b.batch = atol(argv[++i]);
         } else if (strcmp(argv[i], "--csv") == 0 && i + 1 < argc) {
             csv_path = argv[++i];
         } else if (strcmp(argv[i], "--scenarios") == 0 && i + 1 < argc) {
-            dir = argv[++i];
+            b.dir = argv[++i];
         } else {
-            fprintf(stderr, "usage: atdrive-bench [--repeat N] [--csv FILE] [--scenarios DIR]\n");
+            fprintf(stderr, "usage: atdrive-bench [--repeat N] [--batch N] [--csv FILE] "
+                            "[--scenarios DIR]\n");
             return 2;
         }
     }
-    if (repeat < 1 || repeat > 10000) {
-        fprintf(stderr, "atdrive-bench: --repeat must be 1..10000\n");
+    if (b.repeat < 1 || b.repeat > MAX_REPEAT || b.batch < 1 || b.batch > 1000000) {
+        fprintf(stderr, "atdrive-bench: --repeat must be 1..%d and --batch 1..1000000\n",
+                MAX_REPEAT);
         return 2;
     }
-    struct utsname u;
-    uname(&u);
+    char machine[512];
+    describe_machine(machine, sizeof machine);
     double cal[5];
     for (int i = 0; i < 5; i++) {
         cal[i] = calibration_s();
     }
-    double cal_s = median(cal, 5);
-    printf("machine: %s %s %s; calibration loop %.3f ms (median of 5)\n", u.sysname, u.release,
-           u.machine, cal_s * 1e3);
-    FILE *csv = fopen(csv_path, "w");
-    if (csv == NULL) {
+    b.cal_s = median(cal, 5);
+    printf("machine: %s\ncalibration loop %.3f ms (median of 5)\n", machine, b.cal_s * 1e3);
+    b.csv = fopen(csv_path, "w");
+    b.ctx = atd_ctx_create();
+    double *times = malloc(sizeof(double) * (size_t)b.repeat);
+    if (b.csv == NULL || b.ctx == NULL || times == NULL) {
         perror(csv_path);
         return 1;
     }
-    fprintf(csv, "case,simulated_s,wall_median_s,wall_per_simulated_s,ratio_to_calibration,"
-                 "steps,rhs_evals,jac_evals,state_events,time_events,rows\n");
-    printf("%-24s %9s %11s %13s %9s %7s %7s %6s %6s %6s\n", "case", "sim [s]", "wall [ms]",
-           "ms per sim s", "x calib", "steps", "rhs", "jac", "events", "t-evts");
-    atd_ctx *ctx = atd_ctx_create();
-    double *times = malloc(sizeof(double) * (size_t)repeat);
-    int status = 0;
-    for (size_t k = 0; k < sizeof scenarios / sizeof scenarios[0] && times; k++) {
-        char path[2048];
-        snprintf(path, sizeof path, "%s/%s.cfg", dir, scenarios[k]);
-        atd_scenario *s = atd_scenario_load(ctx, path);
-        if (s == NULL) {
-            fprintf(stderr, "atdrive-bench: %s\n", atd_ctx_message(ctx));
-            status = 1;
-            continue;
-        }
-        atd_run_result r;
-        for (int i = 0; i < repeat; i++) {
-            double t0 = now_s();
-            int rc = atd_run_scenario(ctx, s, NULL, NULL, &r);
-            times[i] = now_s() - t0;
-            if (rc != ATD_OK) {
-                fprintf(stderr, "atdrive-bench: %s: %s\n", scenarios[k], atd_ctx_message(ctx));
-                status = 1;
-                break;
-            }
-        }
-        double med = median(times, repeat);
-        printf("%-24s %9.1f %11.3f %13.4f %9.3f %7ld %7ld %6ld %6ld %6ld\n", scenarios[k],
-               s->duration_s, med * 1e3, med * 1e3 / s->duration_s, med / cal_s, r.stats.steps,
-               r.stats.rhs_evals, r.stats.jac_evals, r.stats.state_events, r.stats.time_events);
-        fprintf(csv, "%s,%g,%.9g,%.9g,%.6g,%ld,%ld,%ld,%ld,%ld,%ld\n", scenarios[k],
-                s->duration_s, med, med / s->duration_s, med / cal_s, r.stats.steps,
-                r.stats.rhs_evals, r.stats.jac_evals, r.stats.state_events, r.stats.time_events,
-                r.stats.rows);
-        atd_scenario_destroy(s);
+    fprintf(b.csv, "case,metric,value,unit\n");
+    fprintf(b.csv, "machine,\"%s\",,\n", machine);
+    record(&b, "calibration", "wall_median", b.cal_s, "s");
+
+    eval_costs c;
+    int status = measure_evals(&b, &c);
+    if (status == 0) {
+        printf("\nfull driveline (17 states), one evaluation in isolation (median over 8 states "
+               "of fig11):\n  derivatives %.1f ns, indicators %.1f ns, outputs %.1f ns, "
+               "Jacobian %.2f us (difference quotients: %.2f us, %.1fx)\n", c.rhs_s * 1e9,
+               c.g_s * 1e9, c.y_s * 1e9, c.jac_s * 1e6, c.dq_jac_s * 1e6,
+               c.dq_jac_s / c.jac_s);
+        record(&b, "driveline_eval", "derivatives", c.rhs_s, "s");
+        record(&b, "driveline_eval", "event_indicators", c.g_s, "s");
+        record(&b, "driveline_eval", "outputs", c.y_s, "s");
+        record(&b, "driveline_eval", "jacobian_model", c.jac_s, "s");
+        record(&b, "driveline_eval", "jacobian_difference_quotients", c.dq_jac_s, "s");
+        status = run_scenarios(&b, &c);
     }
-    /* Converter map: 10,000 steady points from SR 0 to 2. */
-    atd_tc_params p;
-    atd_tc_params_default(&p);
-    atd_tc tc;
-    if (times && atd_tc_init(ctx, &tc, &p) == ATD_OK) {
-        const int npts = 10000;
-        double checksum = 0.0;
-        for (int i = 0; i < repeat; i++) {
-            double t0 = now_s();
-            for (int j = 0; j < npts; j++) {
-                atd_tc_steady_point pt;
-                double wp = 209.43951023931953;
-                atd_tc_steady(&tc, wp, wp * 2.0 * j / (npts - 1), &pt);
-                checksum += pt.flow_m3_s;
-            }
-            times[i] = now_s() - t0;
-        }
-        double med = median(times, repeat);
-        printf("%-24s %9s %11.3f %13s %9.3f   %.3g points/s (checksum %.6g)\n", "map_10000", "-",
-               med * 1e3, "-", med / cal_s, npts / med, checksum);
-        fprintf(csv, "map_10000,0,%.9g,,%.6g,,,,,,\n", med, med / cal_s);
-    }
+    printf("\nFixed step h = %g ms (RK4, rows every output interval), cost per step in us:\n"
+           "%-22s %7s %7s %7s %7s %6s %8s %7s\n", FIXED_STEP_S * 1e3, "case", "median",
+           "med min", "p99.9", "worst", "w/med", "x real", "evt stp");
+    status |= run_fixed(&b, "fig07_accel_lockup");
+    status |= run_fixed(&b, "fig11_engine_braking");
+    status |= run_fixed(&b, "fig11_neutral_coast");
+    printf("  median: median step of a run (median of the runs); med min, p99.9, worst: of the "
+           "per-step minimum\n  over the runs; w/med = worst / med min; x real = h / median; "
+           "evt stp: steps with events.\n\n");
+    status |= run_batch(&b);
+    status |= run_map(&b, times);
     free(times);
-    fclose(csv);
-    atd_ctx_destroy(ctx);
+    fclose(b.csv);
+    atd_ctx_destroy(b.ctx);
     printf("results: %s\n", csv_path);
     return status;
 }

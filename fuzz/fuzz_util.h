@@ -18,9 +18,24 @@ typedef struct fuzz_dir {
     char input[128]; /* <scratch>/scen/input.cfg */
 } fuzz_dir;
 
-/* Creates the scratch directory once per process; exits on failure (a broken harness must
- * not pass silently). Standard input is replaced by /dev/null so that an input naming
- * /dev/stdin reads an empty file instead of waiting for a terminal. */
+/* The directory of the process, for the clean-up at exit. */
+static fuzz_dir *fuzz_dir_current;
+
+static void fuzz_dir_remove(void)
+{
+    char path[128];
+    const fuzz_dir *d = fuzz_dir_current;
+    unlink(d->input);
+    snprintf(path, sizeof path, "%s/scen", d->root);
+    rmdir(path);
+    snprintf(path, sizeof path, "%s/params", d->root);
+    unlink(path);
+    rmdir(d->root);
+}
+
+/* Creates the scratch directory once per process (removed at exit); exits on failure (a
+ * broken harness must not pass silently). Standard input is replaced by /dev/null so that an
+ * input naming /dev/stdin reads an empty file instead of waiting for a terminal. */
 static void fuzz_dir_init(fuzz_dir *d)
 {
     snprintf(d->root, sizeof d->root, "/tmp/atd-fuzz-XXXXXX");
@@ -40,6 +55,8 @@ static void fuzz_dir_init(fuzz_dir *d)
         exit(2);
     }
     snprintf(d->input, sizeof d->input, "%s/scen/input.cfg", d->root);
+    fuzz_dir_current = d;
+    atexit(fuzz_dir_remove);
     int null_fd = open("/dev/null", O_RDONLY);
     if (null_fd < 0 || dup2(null_fd, STDIN_FILENO) < 0) {
         perror("fuzz: /dev/null");

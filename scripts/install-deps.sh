@@ -9,10 +9,12 @@ packages="build-essential cmake pkg-config libsundials-dev libconfig-dev libplpl
 plplot-driver-cairo libmatio-dev fonts-dejavu-core libpng-dev"
 
 # Optional groups: "test" adds what the test suite's checks use beyond the build: headless
-# Chromium renders report.html (the test fails in CI without it).
+# Chromium renders report.html (the test fails in CI without it); valgrind runs the paper
+# scenarios under memcheck; clang with its runtimes (libFuzzer, sanitizers) builds the
+# fuzzers of scripts/fuzz.sh; clang-tidy and cppcheck are scripts/static-analysis.sh.
 for group in "$@"; do
     case "$group" in
-        test) packages="$packages chromium" ;;
+        test) packages="$packages chromium valgrind clang libclang-rt-14-dev clang-tidy cppcheck" ;;
         *) echo "install-deps.sh: unknown group '$group' (known: test)" >&2; exit 2 ;;
     esac
 done

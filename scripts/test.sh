@@ -1,10 +1,26 @@
 #!/bin/sh
-# Runs the whole test suite: a warnings-as-errors build and every CTest test.
-# Build directory: build-test (override with ATD_TEST_BUILD_DIR).
+# Runs the whole test suite twice:
+#   1. a warnings-as-errors build (build-test) and every CTest test, among them valgrind
+#      memcheck of the paper scenarios (memcheck_paper) and every scenario through the CLI
+#      (cli_scenarios);
+#   2. the same suite in an AddressSanitizer + UndefinedBehaviorSanitizer build
+#      (build-test-asan, -fno-sanitize-recover=all), which so runs every test and every
+#      scenario under the sanitizers.
+# Build directories: build-test and build-test-asan (override the first with
+# ATD_TEST_BUILD_DIR; the second is its name plus -asan). ATD_TEST_SANITIZE=0 skips step 2.
+# The CI (.ci/run) runs this, then scripts/fuzz.sh and scripts/static-analysis.sh.
 set -eu
 here=$(cd "$(dirname "$0")/.." && pwd)
 cd "$here"
 dir=${ATD_TEST_BUILD_DIR:-build-test}
-cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DATD_WERROR=ON
-cmake --build "$dir" -j"$(nproc)"
-ctest --test-dir "$dir" --output-on-failure -j"$(nproc)"
+jobs=$(nproc)
+cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DATD_WERROR=ON \
+    -DCMAKE_EXPORT_COMPILE_COMMANDS=ON
+cmake --build "$dir" -j"$jobs"
+ctest --test-dir "$dir" --output-on-failure -j"$jobs"
+
+if [ "${ATD_TEST_SANITIZE:-1}" != 0 ]; then
+    cmake -S . -B "$dir-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DATD_WERROR=ON -DATD_SANITIZE=ON
+    cmake --build "$dir-asan" -j"$jobs"
+    ctest --test-dir "$dir-asan" --output-on-failure -j"$jobs"
+fi

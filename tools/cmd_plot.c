@@ -81,6 +81,8 @@ static int parse_header(csv_data *d, const char *line, const char *file)
             d->names = n;
             cap *= 2;
         }
+        /* The loop runs only while d->names is not NULL. */
+        /* cppcheck-suppress nullPointerRedundantCheck */
         d->names[d->ncols++] = field;
         if (*c != ',') {
             return 0;
@@ -252,6 +254,8 @@ int atd_cmd_plot(int argc, char **argv)
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         const char *val = i + 1 < argc ? argv[i + 1] : NULL;
+        /* argv[i] is never NULL for i < argc, whatever the analyser assumes of val. */
+        /* NOLINTNEXTLINE(clang-analyzer-core.NonNullParamChecker) */
         if (strcmp(a, "--help") == 0) {
             plot_usage(stdout);
             return ATD_EXIT_OK;

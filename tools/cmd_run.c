@@ -59,13 +59,15 @@ static int on_row(void *user, double t, const double *y, size_t ny, atd_row_kind
 
 static void run_usage(FILE *f)
 {
-    fprintf(f, "usage: atdrive run FILE [--out DIR] [--format csv|mat] [--quiet]\n\n"
+    fprintf(f, "usage: atdrive run FILE [--out DIR] [--format csv|mat] [--fixed-step H] [--quiet]\n\n"
                "Runs the scenario FILE and writes DIR/<scenario name>.csv (default DIR: .):\n"
                "one row per output interval plus one before and one after every event. Prints\n"
                "the mode events, the final state, solver counters and the energy audit.\n"
                "--format mat writes DIR/<scenario name>.mat instead (MATLAB v5): one struct\n"
                "named after the scenario, one column vector per output, plus event_kind\n"
-               "(0 sample, 1 before an event, 2 after it).\n");
+               "(0 sample, 1 before an event, 2 after it).\n"
+               "--fixed-step H integrates with the fixed-step real-time mode (fourth-order\n"
+               "Runge-Kutta, step H seconds, events located inside the steps) instead of CVODE.\n");
 }
 
 static int find_column(const atd_var *vars, size_t ny, const char *name)
@@ -110,6 +112,7 @@ static int run_command(int argc, char **argv, int parse_only)
 {
     const char *file = NULL, *outdir = ".";
     int quiet = 0, mat = 0;
+    double fixed_step_s = 0.0;
     for (int i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--help") == 0) {
             run_usage(stdout);
@@ -123,6 +126,11 @@ static int run_command(int argc, char **argv, int parse_only)
                 return ATD_EXIT_USAGE;
             }
             mat = strcmp(fmt, "mat") == 0;
+        } else if (strcmp(argv[i], "--fixed-step") == 0) {
+            if (atd_cli_number("--fixed-step", i + 1 < argc ? argv[++i] : NULL, 1e-9, 10.0,
+                               &fixed_step_s) != 0) {
+                return ATD_EXIT_USAGE;
+            }
         } else if (strcmp(argv[i], "--quiet") == 0) {
             quiet = 1;
         } else if (argv[i][0] != '-' && file == NULL) {
@@ -183,6 +191,7 @@ static int run_command(int argc, char **argv, int parse_only)
         return ATD_EXIT_FAIL;
     }
     sc->solver.cancel = &atd_cli_interrupted;
+    sc->solver.fixed_step_s = fixed_step_s;
     atd_run_result res;
     int rc = atd_run_scenario(ctx, sc, on_row, &st, &res);
     if (mat) {

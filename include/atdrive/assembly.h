@@ -40,7 +40,9 @@ typedef struct atd_run_result {
 
 /** Runs a scenario: creates the assembly, computes the initial state, integrates over the
  *  scenario's duration with its solver settings, feeds each row to `row` (may be NULL) and
- *  fills result (may be NULL). */
+ *  fills result (may be NULL). Without a row callback the outputs are evaluated only once, for
+ *  result->final_row at the end (so result->stats.rows is 0, and a failed run leaves no
+ *  final row). */
 ATD_API int atd_run_scenario(atd_ctx *ctx, const atd_scenario *scenario, atd_row_fn row, void *user,
                      atd_run_result *result);
 /** Output variables of the assembly kind of a scenario (for writing headers before a run). */

@@ -14,6 +14,7 @@
 #include "atdrive/solver.h"
 #include "atdrive/scenario.h"
 #include "atdrive/assembly.h"
+#include "atdrive/batch.h"
 #include "atdrive/io.h"
 
 #endif

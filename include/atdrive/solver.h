@@ -1,6 +1,7 @@
-/* Driving a model (atdrive/model.h) through time with SUNDIALS CVODE (BDF, direct linear
- * solver, root finding for state events, stop times for time events). Output rows go to a
- * callback: one per output interval plus one before and one after each event. */
+/* Driving a model (atdrive/model.h) through time: with SUNDIALS CVODE (BDF, direct linear
+ * solver, root finding for state events, stop times for time events), or with the fixed-step
+ * real-time mode (RK4 with located events, further down). Output rows go to a callback: one
+ * per output interval plus one before and one after each event. */
 #ifndef ATDRIVE_SOLVER_H
 #define ATDRIVE_SOLVER_H
 
@@ -40,6 +41,10 @@ typedef struct atd_solver_opts {
     int max_events_per_instant; /**< event iterations allowed at one instant; default 50 */
     long max_events;          /**< events allowed in a run (0: no limit); default 1000000 */
     atd_cvode_kernels kernels; /**< numerical kernels; default ATD_CVODE_TUNED */
+    double fixed_step_s;      /**< > 0: atd_simulate integrates with the fixed-step RK4 mode
+                                   (atd_simulate_fixed) at this step [s] instead of CVODE; the
+                                   tolerances, step limits and kernels then do not apply;
+                                   default 0 */
     const volatile sig_atomic_t *cancel; /**< when non-NULL and *cancel != 0 the run stops with
                                      ATD_ERR_INTERRUPTED; may be set from a signal handler */
 } atd_solver_opts;
@@ -47,7 +52,8 @@ typedef struct atd_solver_opts {
 /** Counters of one run. */
 typedef struct atd_solver_stats {
     long steps;            /**< internal steps */
-    long rhs_evals;        /**< right-hand-side evaluations (incl. Jacobian difference quotients) */
+    long rhs_evals;        /**< right-hand-side evaluations, incl. the solver's Jacobian
+                                difference quotients (not those a model jacobian makes) */
     long jac_evals;        /**< Jacobian evaluations */
     long root_evals;       /**< event indicator evaluations */
     long error_test_fails; /**< local error test failures */
@@ -73,6 +79,62 @@ ATD_API void atd_solver_opts_default(atd_solver_opts *o);
 ATD_API int atd_simulate(atd_ctx *ctx, const atd_model *model, double t0, double t_end,
                  double output_interval_s, double *x, const atd_solver_opts *opts,
                  atd_row_fn row, void *user, atd_solver_stats *stats);
+
+/* ---- fixed-step real-time mode ------------------------------------------------------------
+ *
+ * The same model, integrated with the classical fourth-order Runge-Kutta method on the grid
+ * t0 + n*step_s (src/solver/fixed_step.c). Within a step the modes stay fixed. The event
+ * indicators are checked at the end of every step; a sign change is located on the step's
+ * cubic Hermite interpolant (Illinois method), the state there is interpolated, the model's
+ * event_update is applied and the rest of the step is integrated from the event, so the grid
+ * is kept. Time events split the step exactly. Rows are those of atd_simulate: a SAMPLE every
+ * output interval (interpolated between grid points), PRE_EVENT and POST_EVENT rows around
+ * every event, the last one at t_end. All memory is allocated by atd_fixed_create; stepping
+ * never allocates. */
+
+/** Fixed-step settings. atd_fixed_opts_default fills them. */
+typedef struct atd_fixed_opts {
+    double step_s;              /**< step h [s], > 0; default 1e-3 */
+    double event_tol_s;         /**< width [s] to which a state event is bracketed, > 0;
+                                     default 1e-12 */
+    int max_events_per_instant; /**< event iterations allowed at one instant; default 50 */
+    long max_events;            /**< events allowed in a run (0: no limit); default 1000000 */
+    const volatile sig_atomic_t *cancel; /**< as in atd_solver_opts: a non-zero *cancel stops
+                                              the run with ATD_ERR_INTERRUPTED */
+} atd_fixed_opts;
+
+ATD_API void atd_fixed_opts_default(atd_fixed_opts *o);
+
+/** A fixed-step integrator for one model: state, workspace and counters. */
+typedef struct atd_fixed atd_fixed;
+
+/** Allocates the integrator for model (which must outlive it); opts NULL means the
+ *  defaults. NULL on failure, with the message on ctx. */
+ATD_API atd_fixed *atd_fixed_create(atd_ctx *ctx, const atd_model *model,
+                                    const atd_fixed_opts *opts);
+/** Frees f; NULL is accepted. */
+ATD_API void atd_fixed_destroy(atd_fixed *f);
+/** Starts a run at t0 from x (copied): the initial event iteration, then a SAMPLE row at t0.
+ *  Rows go to row (may be NULL) every output_interval_s and at events, up to t_end
+ *  (INFINITY: open-ended, as in a real-time loop). Resets the counters. */
+ATD_API int atd_fixed_start(atd_fixed *f, double t0, double t_end, double output_interval_s,
+                            const double *x, atd_row_fn row, void *user);
+/** Advances to the next grid point (not beyond t_end), handling the events inside the step
+ *  and emitting its rows; at t_end the final SAMPLE row (then the run is over and further
+ *  calls do nothing). One call is one real-time tick. */
+ATD_API int atd_fixed_step(atd_fixed *f);
+/** Time reached [s]. */
+ATD_API double atd_fixed_time(const atd_fixed *f);
+/** State at atd_fixed_time (nx entries, owned by f). */
+ATD_API const double *atd_fixed_state(const atd_fixed *f);
+/** Counters since atd_fixed_start (steps: grid steps; rhs_evals, root_evals: model calls). */
+ATD_API void atd_fixed_get_stats(const atd_fixed *f, atd_solver_stats *stats);
+
+/** One call: integrates model from t0 to t_end with the fixed-step method, x (length nx) is
+ *  the initial state and receives the final one; rows as atd_simulate. stats may be NULL. */
+ATD_API int atd_simulate_fixed(atd_ctx *ctx, const atd_model *model, double t0, double t_end,
+                               double output_interval_s, double *x, const atd_fixed_opts *opts,
+                               atd_row_fn row, void *user, atd_solver_stats *stats);
 
 #ifdef __cplusplus
 }

@@ -29,7 +29,7 @@ extern "C" {
     X(ATD_ERR_EVENTS, -15, "too many events at one instant (chattering)")
 
 typedef enum atd_status {
-#define ATD_STATUS_ENUM_(name, value, text) name = value,
+#define ATD_STATUS_ENUM_(name, value, text) name = (value),
     ATD_STATUS_LIST(ATD_STATUS_ENUM_)
 #undef ATD_STATUS_ENUM_
 } atd_status;

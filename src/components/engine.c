@@ -47,6 +47,7 @@
  *   throttle opens.
  *   dm_fuel/dt = mdot_fi
  */
+#include <float.h>
 #include <math.h>
 #include <stddef.h>
 
@@ -616,17 +617,33 @@ int atd_engine_update_modes(const atd_engine *eng, atd_engine_modes *m, double a
 
 /* ---- Steady states -------------------------------------------------------------------- */
 
-/* Bisection to the last representable bracket: parameter free, and the steady states come out
- * exact to round-off, which the callers' zero-derivative checks rely on. Needs f(lo) and f(hi)
- * of opposite sign (or zero). */
+/* Bracketing to the last representable bracket: parameter free, and the steady states come
+ * out exact to round-off, which the callers' zero-derivative checks rely on. Needs f(lo) and
+ * f(hi) of opposite sign (or zero). While the bracket is wider than about a thousand units of
+ * round-off the trial point is the regula falsi one (Illinois variant: the value at an end
+ * kept twice in a row is halved, so that both ends move); the rest is bisection. For a
+ * function that changes sign once the end is the same pair of neighbouring doubles as with
+ * bisection alone, in about a third of the evaluations (the idle steady state nests two
+ * such solves, about 2900 engine evaluations with bisection alone). */
 typedef double (*scalar_fn)(const void *data, double v);
+
+#define BRACKET_SECANT_ULPS 1024.0
 
 static double bisect(scalar_fn f, const void *data, double lo, double hi, double f_lo)
 {
+    double f_hi = f(data, hi);
+    int kept = 0; /* which end the last step kept: -1 lo, +1 hi, 0 none yet */
     for (;;) {
         double mid = 0.5 * (lo + hi);
+        if (hi - lo > BRACKET_SECANT_ULPS * DBL_EPSILON * fmax(fabs(lo), fabs(hi)) &&
+            f_hi != f_lo) {
+            double m = lo - f_lo * (hi - lo) / (f_hi - f_lo);
+            if (m > lo && m < hi) {
+                mid = m;
+            }
+        }
         if (!(mid > lo && mid < hi)) {
-            return mid;
+            return 0.5 * (lo + hi);
         }
         double f_mid = f(data, mid);
         if (f_mid == 0.0) {
@@ -635,8 +652,17 @@ static double bisect(scalar_fn f, const void *data, double lo, double hi, double
         if ((f_mid > 0.0) == (f_lo > 0.0)) {
             lo = mid;
             f_lo = f_mid;
+            if (kept == 1) {
+                f_hi *= 0.5;
+            }
+            kept = 1;
         } else {
             hi = mid;
+            f_hi = f_mid;
+            if (kept == -1) {
+                f_lo *= 0.5;
+            }
+            kept = -1;
         }
     }
 }

@@ -194,8 +194,7 @@ void atd_tc_eval(const atd_tc *tc, const double w[3], double Q, atd_flow_mode di
         /* Without flow nothing crosses the interfaces: no torque and no loss power, and
          * sgn(0) = 0 makes the loss pressure 0; the head is the forward limit. */
         out->tau_p_Nm = out->tau_t_Nm = out->tau_s_Nm = 0.0;
-        out->head_Pa = atd_tc_zero_flow_head(
-            tc, w, dir == ATD_FLOW_REVERSE ? ATD_FLOW_REVERSE : ATD_FLOW_FORWARD);
+        out->head_Pa = atd_tc_zero_flow_head(tc, w, ATD_FLOW_FORWARD);
         out->loss_Pa = 0.0;
         out->loss_power_W = 0.0;
         return;
@@ -375,9 +374,10 @@ static int steady_branch(const atd_tc *tc, double w_p, double w_t, int stator_fr
     int k_f = largest_root(&fwd, &x_f);
     int k_r = largest_root(&rev, &x_r);
     int use;
-    if (fwd.e0 > 0.0) {
+    /* The order of the tests is the rule, so equal outcomes stay in separate branches. */
+    if (fwd.e0 > 0.0) { /* NOLINT(bugprone-branch-clone) */
         use = ATD_FLOW_FORWARD;
-    } else if (rev.e0 > 0.0) {
+    } else if (rev.e0 > 0.0) { /* NOLINT(bugprone-branch-clone) */
         use = ATD_FLOW_REVERSE;
     } else if (k_f == TC_ROOT_FOUND) {
         use = ATD_FLOW_FORWARD;

@@ -17,21 +17,21 @@
 
 /* Descriptor initialisers: a real scalar with closed / open bounds. */
 #define ATD_REAL(type, field, key_, scale_, lo, hi, lo_open, hi_open, unit_, desc_)          \
-    {.key = key_, .kind = ATD_PARAM_REAL, .offset = offsetof(type, field), .scale = scale_, \
-     .min = lo, .max = hi, .min_open = lo_open, .max_open = hi_open, .unit = unit_,         \
-     .description = desc_}
+    {.key = (key_), .kind = ATD_PARAM_REAL, .offset = offsetof(type, field),               \
+     .scale = (scale_), .min = (lo), .max = (hi), .min_open = (lo_open),                   \
+     .max_open = (hi_open), .unit = (unit_), .description = (desc_)}
 #define ATD_INT(type, field, key_, lo, hi, unit_, desc_)                                     \
-    {.key = key_, .kind = ATD_PARAM_INT, .offset = offsetof(type, field), .scale = 1.0,     \
-     .min = lo, .max = hi, .unit = unit_, .description = desc_}
+    {.key = (key_), .kind = ATD_PARAM_INT, .offset = offsetof(type, field), .scale = 1.0,  \
+     .min = (lo), .max = (hi), .unit = (unit_), .description = (desc_)}
 #define ATD_BOOL(type, field, key_, desc_)                                                   \
-    {.key = key_, .kind = ATD_PARAM_BOOL, .offset = offsetof(type, field), .scale = 1.0,    \
-     .min = 0, .max = 1, .unit = "-", .description = desc_}
+    {.key = (key_), .kind = ATD_PARAM_BOOL, .offset = offsetof(type, field), .scale = 1.0, \
+     .min = 0, .max = 1, .unit = "-", .description = (desc_)}
 #define ATD_ARRAY(type, field, count_field, key_, scale_, lo, hi, lo_open, hi_open, nmin, nmax, \
                   unit_, desc_)                                                             \
-    {.key = key_, .kind = ATD_PARAM_REAL_ARRAY, .offset = offsetof(type, field),            \
-     .scale = scale_, .min = lo, .max = hi, .min_open = lo_open, .max_open = hi_open,       \
-     .max_count = nmax, .min_count = nmin, .count_offset = offsetof(type, count_field),     \
-     .unit = unit_, .description = desc_}
+    {.key = (key_), .kind = ATD_PARAM_REAL_ARRAY, .offset = offsetof(type, field),         \
+     .scale = (scale_), .min = (lo), .max = (hi), .min_open = (lo_open),                   \
+     .max_open = (hi_open), .max_count = (nmax), .min_count = (nmin),                      \
+     .count_offset = offsetof(type, count_field), .unit = (unit_), .description = (desc_)}
 
 /* Checks one value (file units) against a descriptor; `where` prefixes the message. */
 int atd_param_check_value(atd_ctx *ctx, const char *group, const atd_param_desc *d,

@@ -17,7 +17,7 @@
 
 #define ATD_CSV_SUFFIX ".partial-XXXXXX"
 /* stdio buffer: a few hundred rows of a typical model between two write(2) calls. */
-#define ATD_CSV_BUFFER (64 * 1024)
+#define ATD_CSV_BUFFER ((size_t)64 * 1024)
 
 struct atd_csv {
     atd_ctx *ctx;

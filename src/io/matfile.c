@@ -42,6 +42,8 @@ int atd_mat_identifier(const char *name, char *out, size_t len)
     }
     for (const char *c = name; *c && k < ATD_MAT_NAME_MAX; c++) {
         unsigned char u = (unsigned char)*c;
+        /* u < 0x80 here, so it fits a char whatever its signedness. */
+        /* NOLINTNEXTLINE(bugprone-narrowing-conversions) */
         out[k++] = (isalnum(u) && u < 0x80) || u == '_' ? (char)u : '_';
     }
     out[k] = '\0';
@@ -76,7 +78,8 @@ atd_mat *atd_mat_open(atd_ctx *ctx, const char *final_path)
     }
     m->ctx = ctx;
     memcpy(m->final_path, final_path, len + 1);
-    memcpy(m->tmp_path, final_path, len);
+    /* The suffix copied next brings the terminating NUL. */
+    memcpy(m->tmp_path, final_path, len); /* NOLINT(bugprone-not-null-terminated-result) */
     memcpy(m->tmp_path + len, MAT_SUFFIX, sizeof MAT_SUFFIX);
     int fd = mkstemp(m->tmp_path);
     if (fd < 0) {

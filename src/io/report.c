@@ -213,7 +213,8 @@ atd_html *atd_html_open(atd_ctx *ctx, const char *final_path, const char *title,
     }
     h->ctx = ctx;
     memcpy(h->final_path, final_path, len + 1);
-    memcpy(h->tmp_path, final_path, len);
+    /* The suffix copied next brings the terminating NUL. */
+    memcpy(h->tmp_path, final_path, len); /* NOLINT(bugprone-not-null-terminated-result) */
     memcpy(h->tmp_path + len, HTML_SUFFIX, sizeof HTML_SUFFIX);
     int fd = mkstemp(h->tmp_path);
     if (fd >= 0) {

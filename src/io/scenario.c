@@ -80,6 +80,10 @@ static int failf(const loader *l, const config_setting_t *s, int status, const c
     }
     return atd_ctx_error(l->ctx, status, "%s: %s", l->path, msg);
 }
+#if defined(__clang_analyzer__)
+/* The static analyser does not follow variadic functions: failf's value is its status. */
+#define failf(l, s, status, ...) (failf((l), (s), (status), __VA_ARGS__), (status))
+#endif
 
 /* Full key path from the root: "rig.pump_torque.time_s[2]". */
 static void key_path_into(const config_setting_t *s, char *buf, size_t len)
@@ -107,7 +111,7 @@ typedef struct text {
 
 static text key_path(const config_setting_t *s)
 {
-    text t;
+    text t = {{0}};
     key_path_into(s, t.s, sizeof t.s);
     if (t.s[0] == '\0') {
         snprintf(t.s, sizeof t.s, "(top level)");
@@ -511,10 +515,18 @@ static int not_here(const loader *l, const config_setting_t *s, const char *why)
 /* Whole file into a NUL-terminated buffer, refusing directories and files over the limit. */
 static int read_text(atd_ctx *ctx, const char *path, char **out, size_t *out_len)
 {
-    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    /* Opening a FIFO blocks until a writer appears; without blocking, one with no writer
+     * reads as empty. Reads block again (a pipe's data may come later). */
+    int fd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK);
     if (fd < 0) {
         int err = errno;
         return atd_ctx_error(ctx, ATD_ERR_IO, "cannot open '%s': %s", path, strerror(err));
+    }
+    int flags = fcntl(fd, F_GETFL);
+    if (flags == -1 || fcntl(fd, F_SETFL, flags & ~O_NONBLOCK) == -1) {
+        int err = errno;
+        close(fd);
+        return atd_ctx_error(ctx, ATD_ERR_IO, "cannot read '%s': %s", path, strerror(err));
     }
     struct stat st;
     if (fstat(fd, &st) != 0) {
@@ -538,14 +550,12 @@ static int read_text(atd_ctx *ctx, const char *path, char **out, size_t *out_len
     int rc = buf ? ATD_OK : atd_ctx_error(ctx, ATD_ERR_NOMEM, "out of memory reading '%s'", path);
     while (rc == ATD_OK) {
         if (n == cap) {
+            /* Here n <= FILE_MAX_BYTES (a longer read has stopped the loop), so the buffer
+             * grows by at least one byte, up to one byte beyond the limit. */
             size_t bigger = cap * 2 > FILE_MAX_BYTES + 1 ? FILE_MAX_BYTES + 1 : cap * 2;
-            char *grown = bigger > cap ? realloc(buf, bigger + 1) : NULL;
+            char *grown = realloc(buf, bigger + 1);
             if (grown == NULL) {
-                rc = bigger > cap
-                         ? atd_ctx_error(ctx, ATD_ERR_NOMEM, "out of memory reading '%s'", path)
-                         : atd_ctx_error(ctx, ATD_ERR_IO,
-                                         "'%s' is larger than 16 MiB (%zu bytes); refused", path,
-                                         FILE_MAX_BYTES);
+                rc = atd_ctx_error(ctx, ATD_ERR_NOMEM, "out of memory reading '%s'", path);
                 break;
             }
             buf = grown;

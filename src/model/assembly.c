@@ -94,7 +94,8 @@ int atd_run_scenario(atd_ctx *ctx, const atd_scenario *scenario, atd_row_fn row,
         return atd_ctx_status(ctx) != ATD_OK ? atd_ctx_status(ctx) : ATD_ERR_INVALID;
     }
     const atd_model *m = atd_assembly_model(a);
-    double *x = calloc(m->nx, sizeof *x);
+    /* The state, then room for one row of outputs. */
+    double *x = calloc(m->nx + m->ny, sizeof *x);
     if (x == NULL) {
         atd_assembly_destroy(a);
         return atd_ctx_error(ctx, ATD_ERR_NOMEM, "out of memory");
@@ -106,12 +107,26 @@ int atd_run_scenario(atd_ctx *ctx, const atd_scenario *scenario, atd_row_fn row,
     if (rc == ATD_OK) {
         run_sink sink = {row, user, result};
         double t0 = scenario->t_start_s;
+        double t_end = t0 + scenario->duration_s;
         double start = now_s();
-        rc = atd_simulate(ctx, m, t0, t0 + scenario->duration_s, scenario->output_interval_s, x,
-                          &scenario->solver, run_row, &sink, result ? &result->stats : NULL);
+        /* Without a row callback no row is needed but the last: the outputs are then
+         * evaluated once, at the end, instead of at every output time. */
+        rc = atd_simulate(ctx, m, t0, t_end, scenario->output_interval_s, x, &scenario->solver,
+                          row != NULL ? run_row : NULL, &sink,
+                          result ? &result->stats : NULL);
+        if (rc == ATD_OK && row == NULL && result != NULL && m->ny > 0) {
+            double *y = x + m->nx;
+            rc = m->ops->outputs(m->self, t_end, x, y);
+            if (rc == ATD_OK) {
+                run_row(&sink, t_end, y, m->ny, ATD_ROW_SAMPLE);
+            } else {
+                rc = atd_ctx_error(ctx, ATD_ERR_MODEL, "model outputs returned %d at t = %.12g s",
+                                   rc, t_end);
+            }
+        }
         if (result) {
             result->wall_s = now_s() - start;
-            result->t_end_s = t0 + scenario->duration_s;
+            result->t_end_s = t_end;
             if (rc == ATD_OK && m->ops->energy_audit) {
                 m->ops->energy_audit(m->self, result->t_end_s, x, &result->audit);
             }

@@ -14,6 +14,7 @@
  * Lock-up clutch: OPEN until commanded; SLIPPING with T_c = T_cap*dir, dir = sgn(w_p - w_t);
  * LOCKED when the slip reaches 0 and the reaction |T_c| fits the static capacity, otherwise
  * the slip continues the other way; LOCKED -> SLIPPING when |T_c| exceeds it. */
+#include <float.h>
 #include <math.h>
 
 #include "model/coupling.h"
@@ -51,13 +52,26 @@ double atd_cpl_clutch_transmitted(const atd_mech *m, const double *lambda, doubl
     return atd_cpl_clutch_torque(m, capacity_Nm);
 }
 
-/* Driving pressures F+ and F- and the threshold L0 while the flow is stuck. */
+/* Units of round-off of the head terms that a driving pressure must exceed L0 by. */
+#define ATD_CPL_HEAD_ROUNDOFF 64.0
+
+/* Driving pressures F+ and F- and the threshold L0 while the flow is stuck. The threshold
+ * includes the round-off of F+-: the heads are sums of terms of order rho R^2 w^2 that cancel
+ * when the rows turn together (a locked converter with a free stator), and there F+- and L0
+ * are round-off themselves. Without the margin their random signs restarted the flow at
+ * every event, forwards and backwards, without end. The margin (about 1e-8 Pa at 2000 rpm)
+ * is far below any physical pressure. */
 static void stuck_pressures(const atd_tc *tc, const double *v, const double *lambda,
                             double *fplus, double *fminus, double *l0)
 {
+    const atd_tc_params *p = &tc->p;
+    double w = fmax(fabs(v[ATD_V_P]), fmax(fabs(v[ATD_V_T]), fabs(v[ATD_V_S])));
+    double r2 = p->pump_radius_m * p->pump_radius_m + p->turbine_radius_m * p->turbine_radius_m +
+                p->stator_radius_m * p->stator_radius_m;
+    double scale = 2.0 * p->density_kg_m3 * r2 * w * w + fabs(lambda[ATD_CON_FLOW]);
     *fplus = atd_tc_zero_flow_head(tc, v, ATD_FLOW_FORWARD) - lambda[ATD_CON_FLOW];
     *fminus = atd_tc_zero_flow_head(tc, v, ATD_FLOW_REVERSE) - lambda[ATD_CON_FLOW];
-    *l0 = atd_tc_zero_flow_loss(tc, v);
+    *l0 = atd_tc_zero_flow_loss(tc, v) + ATD_CPL_HEAD_ROUNDOFF * DBL_EPSILON * scale;
 }
 
 void atd_cpl_indicators(const atd_tc *tc, const atd_mech *m, const double *v,
@@ -98,7 +112,13 @@ void atd_cpl_flags_from_roots(const atd_mech *m, const int *roots, atd_cpl_flags
     if (roots == NULL) {
         return;
     }
-    if (roots[ATD_CPL_G_FLOW_A] && !m->active[ATD_CON_FLOW]) {
+    /* A moving flow reaches zero when its indicator (the flow times the mode's sign) falls
+     * through zero. A rise is not an arrival: a flow restarted from rest starts at exactly
+     * zero, the solver ignores an indicator that is zero at a restart, and when round-off
+     * makes the flow dip the wrong way first, its return is reported as an upward crossing.
+     * Taking that for an arrival stopped and restarted the flow without end at a locked
+     * converter, where the driving pressures are themselves round-off. */
+    if (roots[ATD_CPL_G_FLOW_A] < 0 && !m->active[ATD_CON_FLOW]) {
         f->flow_zero = 1;
     }
     if (roots[ATD_CPL_G_STATOR] && !m->active[ATD_CON_STATOR] && !m->active[ATD_CON_FLOW]) {

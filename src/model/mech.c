@@ -61,8 +61,6 @@ static void con_vectors(const atd_mech *m, int k, double g[ATD_V_MAX], double b[
     }
 }
 
-static void lu_solve(const atd_mech *m, double *rhs);
-
 int atd_mech_factor(atd_mech *m)
 {
     int n = m->n;
@@ -115,12 +113,38 @@ int atd_mech_factor(atd_mech *m)
             }
         }
     }
+    /* The solution operator: the n right-hand sides e_j at once, each with the operations
+     * lu_solve would do, so that the loop overhead and the pivot rows are shared. */
+    double (*e)[ATD_V_MAX] = m->sol;
+    memset(m->sol, 0, sizeof m->sol);
     for (int j = 0; j < n; j++) {
-        double e[ATD_KKT_MAX] = {0};
-        e[j] = 1.0;
-        lu_solve(m, e);
-        for (int i = 0; i < nk; i++) {
-            m->sol[i][j] = e[i];
+        e[j][j] = 1.0;
+    }
+    for (int c = 0; c < nk; c++) {
+        int p = m->piv[c];
+        if (p != c) {
+            for (int j = 0; j < n; j++) {
+                double t = e[c][j];
+                e[c][j] = e[p][j];
+                e[p][j] = t;
+            }
+        }
+    }
+    for (int r = 1; r < nk; r++) {
+        for (int k = 0; k < r; k++) {
+            for (int j = 0; j < n; j++) {
+                e[r][j] -= a[r][k] * e[k][j];
+            }
+        }
+    }
+    for (int r = nk - 1; r >= 0; r--) {
+        for (int k = r + 1; k < nk; k++) {
+            for (int j = 0; j < n; j++) {
+                e[r][j] -= a[r][k] * e[k][j];
+            }
+        }
+        for (int j = 0; j < n; j++) {
+            e[r][j] /= a[r][r];
         }
     }
     return 0;

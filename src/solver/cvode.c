@@ -1,7 +1,11 @@
-/* Driving an atd_model (atdrive/model.h) through time with SUNDIALS CVODE: BDF, a direct
- * linear solver that exploits the structure of the Newton matrix (below), CVODE's
- * difference-quotient Jacobian, root finding for state events and stop times for time events.
- * This is the only file that includes SUNDIALS.
+/* Driving an atd_model (atdrive/model.h) through time with SUNDIALS CVODE: BDF, root
+ * finding for state events and stop times for time events. With the default (tuned) kernels
+ * the Newton systems are solved by a direct solver that factors only the coupled block of the
+ * Newton matrix (below), with the model's Jacobian when it has one and difference quotients
+ * otherwise, and the vector arithmetic is cvode_vector.c's; ATD_CVODE_STOCK uses SUNDIALS'
+ * own dense solver, difference-quotient Jacobian and vectors instead. With
+ * opts.fixed_step_s > 0 atd_simulate hands the run to the fixed-step mode (fixed_step.c).
+ * This file and cvode_vector.c are the only ones that include SUNDIALS.
  *
  * Event-handling algorithm
  * ------------------------
@@ -21,7 +25,9 @@
  *    CVODE is restarted at the sample time from the interpolated state, exactly as if the
  *    step had ended there.
  * 4. CV_ROOT_RETURN at t_r: the samples before t_r come first; CVODE's root information (+1
- *    upward, -1 downward) goes to event_update. A PRE_EVENT row is emitted before the update
+ *    upward, -1 downward) goes to event_update. Where an indicator that fired is still
+ *    exactly zero at t_r, the event moves forward by a few round-off units, to where it has
+ *    its new sign (settle_root). A PRE_EVENT row is emitted before the update
  *    and a POST_EVENT row after it. When the time event te falls in the same instant, it is
  *    handled in the same pass (event_update(roots) then event_update(NULL), both at
  *    max(t_r, te)), so it is never handled twice. CVODE sets its time to the stop time before
@@ -41,6 +47,8 @@
  *    the whole run (Zeno behaviour). max_num_steps bounds the steps between two rows.
  * 7. CVODE's counters restart at CVodeReInit; they are added to the run's statistics
  *    before every restart and at the end.
+ * 8. A step that ends at a time event evaluates the derivatives there just below the event
+ *    time (rhs_time): the value a right-continuous input jumps to belongs after the event.
  *
  * Errors: CVODE's messages go to a handler that keeps them in the run instead of printing;
  * a failing run reports the CVODE flag name, CVODE's message, the callback that failed, the
@@ -97,6 +105,8 @@ typedef struct atd_cv_run {
     double t0, t_end, dt, t_out;
     long k;
     long steps_since_row; /* CVODE steps since the last row (bounded by max_num_steps) */
+    /* The time event the current step may end at, and the double just below it. */
+    double t_event, t_event_left;
 
     /* The last failure a callback reported to CVODE during the current CVode call. */
     const char *cb_name; /* "derivatives", "event_indicators" or "jacobian"; NULL: none */
@@ -274,7 +284,9 @@ typedef struct atd_sls {
     sunindextype *piv;           /* row interchanges of the LU */
     double *a_kr;                /* nk x nr block A_KR, row-major */
     double *a_c;                 /* nc x (nr + nk) block [A_CR A_CK], row-major */
-    double *work;                /* nk: right-hand side and solution of the coupled block */
+    double *work;                /* nr + nk: x_R, then the right-hand side and solution of
+                                    the coupled block */
+    double *work_c;              /* nc: x_C before it is scattered */
     sunindextype last_flag;      /* 0, or the 1-based column of a zero pivot */
 } atd_sls;
 
@@ -393,15 +405,21 @@ static int sls_solve(SUNLinearSolver S, SUNMatrix A, N_Vector xv, N_Vector bv, s
     (void)tol;
     double *x = N_VGetArrayPointer(xv);
     const double *rhs = N_VGetArrayPointer(bv);
-    sunindextype nr = b->nr, nk = b->nk, nc = b->nc;
-    double *w = b->work;
+    sunindextype nr = b->nr, nk = b->nk, nc = b->nc, nz = nr + nk;
+    /* z = [x_R, x_K], contiguous, so that the loops below are plain dot products (the index
+     * lists are used only to gather b and to scatter x). x and b may be the same vector:
+     * every entry of b is read before x is written. */
+    double *z = b->work, *w = b->work + nr;
     const double *a = b->lu;
-    /* Coupled block: w = b_K - A_KR b_R, then the permuted triangular solves. x and b may be
-     * the same vector: every entry of b is read before x overwrites it. */
+    for (sunindextype q = 0; q < nr; q++) {
+        z[q] = rhs[b->r_idx[q]];
+    }
+    /* Coupled block: w = b_K - A_KR x_R, then the permuted triangular solves. */
     for (sunindextype p = 0; p < nk; p++) {
+        const double *row = b->a_kr + p * nr;
         double s = rhs[b->k_idx[p]];
         for (sunindextype q = 0; q < nr; q++) {
-            s -= b->a_kr[p * nr + q] * rhs[b->r_idx[q]];
+            s -= row[q] * z[q];
         }
         w[p] = s;
     }
@@ -414,36 +432,38 @@ static int sls_solve(SUNLinearSolver S, SUNMatrix A, N_Vector xv, N_Vector bv, s
         }
     }
     for (sunindextype r = 1; r < nk; r++) {
+        const double *row = a + r * nk;
         double s = w[r];
         for (sunindextype j = 0; j < r; j++) {
-            s -= a[r * nk + j] * w[j];
+            s -= row[j] * w[j];
         }
         w[r] = s;
     }
     for (sunindextype r = nk - 1; r >= 0; r--) {
+        const double *row = a + r * nk;
         double s = w[r];
         for (sunindextype j = r + 1; j < nk; j++) {
-            s -= a[r * nk + j] * w[j];
+            s -= row[j] * w[j];
         }
-        w[r] = s * a[r * nk + r];
+        w[r] = s * row[r];
+    }
+    /* The C unknowns: x_C = b_C - [A_CR A_CK] z. */
+    for (sunindextype p = 0; p < nc; p++) {
+        const double *row = b->a_c + p * nz;
+        double s = rhs[b->c_idx[p]];
+        for (sunindextype q = 0; q < nz; q++) {
+            s -= row[q] * z[q];
+        }
+        b->work_c[p] = s;
     }
     for (sunindextype q = 0; q < nr; q++) {
-        x[b->r_idx[q]] = rhs[b->r_idx[q]];
+        x[b->r_idx[q]] = z[q];
     }
     for (sunindextype q = 0; q < nk; q++) {
         x[b->k_idx[q]] = w[q];
     }
     for (sunindextype p = 0; p < nc; p++) {
-        sunindextype i = b->c_idx[p];
-        const double *row = b->a_c + p * (nr + nk);
-        double s = rhs[i];
-        for (sunindextype q = 0; q < nr; q++) {
-            s -= row[q] * x[b->r_idx[q]];
-        }
-        for (sunindextype q = 0; q < nk; q++) {
-            s -= row[nr + q] * x[b->k_idx[q]];
-        }
-        x[i] = s;
+        x[b->c_idx[p]] = b->work_c[p];
     }
     b->last_flag = 0;
     return SUNLS_SUCCESS;
@@ -479,9 +499,9 @@ static SUNLinearSolver sls_create(sunindextype n, SUNContext sunctx)
     }
     b->n = n;
     /* One block of indices (R, K, C, pivots) and one of reals (J, LU, A_KR, [A_CR A_CK],
-     * work); each block of the partition has at most n rows and n columns. */
+     * the two work vectors); each block of the partition has at most n rows and n columns. */
     b->r_idx = malloc(4 * un * sizeof *b->r_idx);
-    b->jac = calloc(4 * un * un + un, sizeof *b->jac);
+    b->jac = calloc(4 * un * un + 2 * un, sizeof *b->jac);
     SUNLinearSolver S = SUNLinSolNewEmpty(sunctx);
     if (b->r_idx == NULL || b->jac == NULL || S == NULL) {
         sls_free_content(b);
@@ -497,6 +517,7 @@ static SUNLinearSolver sls_create(sunindextype n, SUNContext sunctx)
     b->a_kr = b->jac + 2 * un * un;
     b->a_c = b->jac + 3 * un * un;
     b->work = b->jac + 4 * un * un;
+    b->work_c = b->work + un;
     S->content = b;
     S->ops->gettype = sls_gettype;
     S->ops->getid = sls_getid;
@@ -532,12 +553,24 @@ static void note_callback_failure(atd_cv_run *r, const char *name, int status, d
     r->cb_index = index;
 }
 
+/* The time at which the model's derivatives are evaluated for CVODE's time t. A step that
+ * ends at a time event has its last stage there, but the inputs are right-continuous: at
+ * the event instant the model already sees the new input value (a throttle that snaps shut),
+ * which belongs after the event update, not to the step that leads to it. The derivatives
+ * are therefore evaluated at the double just below the event (the left limit, for smooth
+ * inputs the same value to round-off). The indicators keep t itself, so a crossing exactly at
+ * the event is still reported. */
+static double rhs_time(const atd_cv_run *r, double t)
+{
+    return t >= r->t_event ? r->t_event_left : t;
+}
+
 static int cv_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *data)
 {
     atd_cv_run *r = data;
     const atd_model *m = r->model;
     double *dxdt = N_VGetArrayPointer(ydot);
-    int rc = m->ops->derivatives(m->self, t, N_VGetArrayPointer(y), dxdt);
+    int rc = m->ops->derivatives(m->self, rhs_time(r, t), N_VGetArrayPointer(y), dxdt);
     if (rc != 0) {
         note_callback_failure(r, "derivatives", rc, t, SIZE_MAX);
         return rc;
@@ -626,8 +659,8 @@ static int cv_linsys(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix A, boolea
     if (!jok) {
         int rc;
         if (m->ops->jacobian != NULL) {
-            rc = m->ops->jacobian(m->self, t, N_VGetArrayPointer(y), N_VGetArrayPointer(fy),
-                                  b->jac);
+            rc = m->ops->jacobian(m->self, rhs_time(r, t), N_VGetArrayPointer(y),
+                                  N_VGetArrayPointer(fy), b->jac);
             if (rc != 0) {
                 note_callback_failure(r, "jacobian", rc, t, SIZE_MAX);
                 return rc;
@@ -827,12 +860,16 @@ static void next_output_time(atd_cv_run *r)
     r->t_out = (r->t_end - t <= same_instant_tol(r->t_end)) ? r->t_end : t;
 }
 
-/* One internal CVODE step from t with stop time tstop; *tret and *flag get CVODE's answer,
- * and x (r->xv) the state at *tret. CVODE uses the target only on the first step after a
- * (re)initialisation, to scale its initial step size: it is the next output time or stop
- * time, the target CV_NORMAL mode would have had, so the step sequence is the same. */
-static int step(atd_cv_run *r, double t, double tstop, double *tret, int *flag)
+/* One internal CVODE step from t towards the time event te (INFINITY: none) and t_end;
+ * *tret and *flag get CVODE's answer, and x (r->xv) the state at *tret. CVODE uses the
+ * target only on the first step after a (re)initialisation, to scale its initial step size:
+ * it is the next output time or stop time, the target CV_NORMAL mode would have had, so the
+ * step sequence is the same. */
+static int step(atd_cv_run *r, double t, double te, double *tret, int *flag)
 {
+    double tstop = fmin(te, r->t_end);
+    r->t_event = te;
+    r->t_event_left = nextafter(te, -INFINITY);
     int rc = CVodeSetStopTime(r->mem, tstop);
     if (rc != CV_SUCCESS) {
         return fail_cvode(r, "CVodeSetStopTime", rc, t);
@@ -932,6 +969,8 @@ static int settle_root(atd_cv_run *r, double *tret)
         return status;
     }
     double limit = fmin(tn, *tret + same_instant_tol(*tret));
+    /* A doubling real step is the intent; it passes the finite limit within 2100 rounds. */
+    /* NOLINTNEXTLINE(cert-flp30-c) */
     for (double d = 4.0 * DBL_EPSILON * fmax(1.0, fabs(*tret)); *tret + d <= limit; d *= 2.0) {
         double t1 = *tret + d;
         int flag = CVodeGetDky(r->mem, t1, 0, r->xs);
@@ -1039,7 +1078,7 @@ static int integrate(atd_cv_run *r)
             continue;
         }
         double tret = t;
-        status = step(r, t, fmin(te, t_end), &tret, &flag);
+        status = step(r, t, te, &tret, &flag);
         int restarted = 0;
         if (status == ATD_OK) {
             status = sample_step(r, tret, &t, &restarted);
@@ -1186,6 +1225,11 @@ static int check_opts(atd_ctx *ctx, const atd_solver_opts *o)
                              "solver max_events_per_instant = %d must be >= 1",
                              o->max_events_per_instant);
     }
+    if (!(o->fixed_step_s >= 0.0) || !isfinite(o->fixed_step_s)) {
+        return atd_ctx_error(ctx, ATD_ERR_INVALID,
+                             "solver fixed_step_s = %g s must be finite and >= 0 (0: CVODE)",
+                             o->fixed_step_s);
+    }
     if (o->kernels != ATD_CVODE_TUNED && o->kernels != ATD_CVODE_STOCK) {
         return atd_ctx_error(ctx, ATD_ERR_INVALID,
                              "solver kernels = %d must be ATD_CVODE_TUNED (%d) or "
@@ -1282,6 +1326,7 @@ void atd_solver_opts_default(atd_solver_opts *o)
         .max_events_per_instant = 50,
         .max_events = 1000000,
         .kernels = ATD_CVODE_TUNED,
+        .fixed_step_s = 0.0,
         .cancel = NULL,
     };
 }
@@ -1310,6 +1355,16 @@ int atd_simulate(atd_ctx *ctx, const atd_model *model, double t0, double t_end,
     if (status != ATD_OK) {
         return status;
     }
+    if (r.opts.fixed_step_s > 0.0) {
+        atd_fixed_opts fo;
+        atd_fixed_opts_default(&fo);
+        fo.step_s = r.opts.fixed_step_s;
+        fo.max_events_per_instant = r.opts.max_events_per_instant;
+        fo.max_events = r.opts.max_events;
+        fo.cancel = r.opts.cancel;
+        return atd_simulate_fixed(ctx, model, t0, t_end, output_interval_s, x, &fo, row, user,
+                                  stats);
+    }
     /* Statuses found on the contexts afterwards belong to this run. */
     atd_ctx_clear(ctx);
     atd_ctx_clear(model->ctx);
@@ -1318,6 +1373,7 @@ int atd_simulate(atd_ctx *ctx, const atd_model *model, double t0, double t_end,
     r.row = row;
     r.user = user;
     r.cb_index = SIZE_MAX;
+    r.t_event = r.t_event_left = INFINITY;
 
     status = create_workspace(&r, x);
     if (status == ATD_OK) {

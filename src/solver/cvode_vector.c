@@ -133,6 +133,9 @@ static sunrealtype v_min(N_Vector x)
 
 /* z = sum_k c[k] X[k]: the interpolated output. The data pointers are gathered first, so the
  * inner loop runs over registers; z may be X[0] (as in NVECTOR_SERIAL). */
+/* The signature is SUNDIALS' N_VLinearCombination, which takes c non-const. */
+/* cppcheck-suppress constParameter */
+/* NOLINTNEXTLINE(readability-non-const-parameter) */
 static int v_linearcombination(int nvec, sunrealtype *c, N_Vector *X, N_Vector z)
 {
     if (nvec < 1) {
@@ -158,6 +161,9 @@ static int v_linearcombination(int nvec, sunrealtype *c, N_Vector *X, N_Vector z
 }
 
 /* Z[k] = a[k] x + Y[k]: the Nordsieck history update after a step. */
+/* The signature is SUNDIALS' N_VScaleAddMulti, which takes a non-const. */
+/* cppcheck-suppress constParameter */
+/* NOLINTNEXTLINE(readability-non-const-parameter) */
 static int v_scaleaddmulti(int nvec, sunrealtype *a, N_Vector x, N_Vector *Y, N_Vector *Z)
 {
     if (nvec < 1) {

@@ -213,7 +213,8 @@ typedef enum make {
     MAKE_BINARY = 4,   /* s/<name>.cfg holds 256 bytes 0x80..0xff, 0x01..0x7f, no NUL */
     MAKE_NUL = 5,      /* `text` followed by a NUL byte and more text */
     MAKE_POINTS = 6,   /* a profile of 100001 points */
-    MAKE_DEV_ZERO = 7  /* the path /dev/zero itself */
+    MAKE_DEV_ZERO = 7, /* the path /dev/zero itself */
+    MAKE_FIFO = 8      /* s/<name>.cfg is a FIFO nobody writes to */
 } make;
 
 /* Where the output goes (the input is the valid rig scenario `text`). */
@@ -249,6 +250,7 @@ static const hostile_case cases[] = {
     {"nul_byte", MAKE_NUL, "kind = \"rig\";\n", OUT_DIR, 1,
      {":2:", "NUL byte", "not a text configuration file"}},
     {"dev_zero", MAKE_DEV_ZERO, NULL, OUT_DIR, 1, {"/dev/zero", "larger than 16 MiB"}},
+    {"fifo", MAKE_FIFO, NULL, OUT_DIR, 1, {"is empty"}},
     {"many_points", MAKE_POINTS, NULL, OUT_DIR, 1,
      {"rig.pump_torque.time_s has 100001 elements", "allowed 1 to 100000"}},
 
@@ -464,6 +466,12 @@ static void make_input(const hostile_case *c, char *path, size_t len)
     }
     case MAKE_DEV_ZERO:
         snprintf(path, len, "/dev/zero");
+        break;
+    case MAKE_FIFO:
+        if (mkfifo(path, 0644) != 0) {
+            fprintf(stderr, "cannot make the FIFO %s\n", path);
+            exit(2);
+        }
         break;
     }
 }

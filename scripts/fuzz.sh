@@ -1,0 +1,73 @@
+#!/bin/sh
+# Builds the libFuzzer harnesses of fuzz/ with clang, AddressSanitizer and UBSan
+# (build-fuzz), replays the inputs of earlier findings (tests/fuzz/<harness>/), then fuzzes
+# each harness for SECONDS (default 60) from a seed corpus of the shipped files. Any crash,
+# leak, timeout or sanitizer report fails the script and leaves the input in
+# build-fuzz/artifacts/ (add it to tests/fuzz/<harness>/ once fixed).
+# usage: sh scripts/fuzz.sh [SECONDS]
+set -eu
+here=$(cd "$(dirname "$0")/.." && pwd)
+cd "$here"
+seconds=${1:-60}
+dir=build-fuzz
+CC=clang cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DATD_SANITIZE=ON \
+    -DATD_FUZZ=ON -DBUILD_TESTING=OFF > /dev/null
+cmake --build "$dir" -j"$(nproc)" --target fuzz_scenario fuzz_params fuzz_cli
+
+# libconfig's own leaks (tests/lsan.supp) are not findings.
+LSAN_OPTIONS="suppressions=$here/tests/lsan.supp:print_suppressions=0"
+UBSAN_OPTIONS=print_stacktrace=1
+export LSAN_OPTIONS UBSAN_OPTIONS
+mkdir -p "$dir/artifacts"
+
+# Seeds: the shipped scenario and parameter files; for the argument parsers, the command lines
+# of the documentation (a command byte, then NUL-separated arguments).
+rm -rf "$dir/seeds"
+mkdir -p "$dir/seeds/fuzz_scenario" "$dir/seeds/fuzz_params" "$dir/seeds/fuzz_cli"
+cp scenarios/*.cfg tests/scenarios/*.cfg "$dir/seeds/fuzz_scenario/"
+cp params/*.cfg "$dir/seeds/fuzz_params/"
+s="$dir/seeds/fuzz_cli"
+printf '\000scenarios/fig04_rig_lockup.cfg\000--out\000out\000--quiet' > "$s/run"
+printf '\000--format\000mat\000a.cfg\000--out\000o' > "$s/run_mat"
+printf '\000--help' > "$s/run_help"
+printf '\000--fixed-step\0000.001\000a.cfg' > "$s/run_fixed"
+printf '\001--pump-speed-rpm\0002000\000--sr-min\0000\000--sr-max\0002\000--sr-step\0000.01' > "$s/map"
+printf '\001--params\000p.cfg\000--out\000m.csv\000--sr-step\0001e-6' > "$s/map_out"
+printf '\002params/engine_2l.cfg' > "$s/check"
+
+# A dictionary of every key the file formats document, and libconfig's syntax.
+dict="$dir/seeds/keys.dict"
+grep -oh '`[a-z_][a-z_0-9]*`' docs/file-formats.md | tr -d '`' | sort -u | sed 's/.*/"&"/' > "$dict"
+printf '%s\n' '"@include"' '" = "' '";"' '"{"' '"}"' '"["' '"]"' '"("' '")"' '"1e999"' \
+    '"99999999999"' '"0x7fffffffL"' '"true"' '"false"' '"\""' >> "$dict"
+
+total=0
+for h in fuzz_scenario fuzz_params fuzz_cli; do
+    bin="$dir/fuzz/$h"
+    if [ -d "tests/fuzz/$h" ] && [ -n "$(ls "tests/fuzz/$h")" ]; then
+        "$bin" -close_fd_mask=3 "tests/fuzz/$h"/* > "$dir/$h-regressions.log" 2>&1 || {
+            cat "$dir/$h-regressions.log" >&2
+            echo "fuzz: $h fails on a recorded input of tests/fuzz/$h" >&2
+            exit 1
+        }
+    fi
+    corpus="$dir/corpus/$h"
+    mkdir -p "$corpus"
+    extra=""
+    if [ "$h" != fuzz_cli ]; then
+        extra="-dict=$dict"
+    fi
+    # shellcheck disable=SC2086
+    "$bin" "$corpus" "$dir/seeds/$h" -max_total_time="$seconds" -timeout=10 \
+        -rss_limit_mb=2048 -close_fd_mask=3 -print_final_stats=1 \
+        -artifact_prefix="$dir/artifacts/$h-" $extra > "$dir/$h.log" 2>&1 || {
+        tail -n 60 "$dir/$h.log" >&2
+        echo "fuzz: $h found a problem; input in $dir/artifacts/" >&2
+        exit 1
+    }
+    runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$dir/$h.log")
+    units=$(ls "$corpus" | wc -l)
+    echo "fuzz: $h: $runs executions in $seconds s, corpus $units inputs, no finding"
+    total=$((total + runs))
+done
+echo "fuzz: $total executions in all"

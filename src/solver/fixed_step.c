@@ -1,0 +1,768 @@
+/* Fixed-step real-time integration of an atd_model (atdrive/model.h): the classical
+ * fourth-order Runge-Kutta method on the grid t0 + n*h, with located state events and exact
+ * time events. It drives the very same model as the CVODE driver and emits the same rows. It
+ * does not use SUNDIALS; atd_fixed_create allocates everything, stepping never allocates.
+ *
+ * Algorithm
+ * ---------
+ * The run keeps (t, x, f = f(t, x)) and the indicator values g(t, x). atd_fixed_step
+ * advances to the next grid point t_grid = t0 + (n+1) h (not beyond t_end) in sub-steps:
+ * 1. What falls on the current instant comes first: a time event (PRE row,
+ *    event_update(NULL), POST row), then a sample.
+ * 2. The sub-step target is min(t_grid, te), te the model's next time event. RK4 from
+ *    (t, x) with k1 = f gives x1 at the target; f1 = f(target, x1) is k1 of the next
+ *    sub-step (four derivative evaluations per step) and g1 = g(target, x1).
+ * 3. An indicator whose value is strictly opposite to its reference sign (the sign of its
+ *    last non-zero value) has crossed zero. The crossing is bracketed on the cubic Hermite
+ *    interpolant of (t, x, f) and (target, x1, f1) by the Illinois method, the way CVODE
+ *    does on its own polynomial, until the bracket is narrower than event_tol_s. Its right
+ *    end, where every indicator that fired already has its new sign (so that the model's
+ *    comparisons with zero see the side it moved to), is the event time t_r. The samples
+ *    before t_r are emitted, x becomes the interpolant at t_r, then the PRE row,
+ *    event_update(roots), the POST row; f and g are evaluated anew and the sub-step goes on
+ *    from t_r to the same target, so the grid is kept.
+ * 4. Otherwise the sub-step is accepted: samples inside it from the interpolant, then t and
+ *    x move to the target. A time event there is handled as in 1.
+ * An indicator that is exactly zero has no sign. It keeps its reference sign; right after an
+ * event, an indicator that is zero takes the sign of its first non-zero value without an
+ * event (CVODE masks indicators that are zero at a restart in the same way). The limits on
+ * events per instant and per run are the CVODE driver's.
+ *
+ * Accuracy: RK4 and the Hermite interpolant are of fourth order in h, so samples and event
+ * times carry errors of order h^4. Coordinates that a mode freezes have exactly zero
+ * derivatives and keep their exact values (speed ratio exactly 1 while locked). There is no
+ * error control: a step too large for the model's fastest dynamics shows up as a non-finite
+ * derivative, which fails the run. */
+#include <float.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "atdrive/solver.h"
+#include "atdrive/status.h"
+
+/* Two times belong to one instant when they differ by at most this fraction of
+ * max(1 s, |t|), as in the CVODE driver. */
+#define ATD_FS_SAME_INSTANT_REL 1e-12
+
+/* Buffer sizes of the pieces of an error message. */
+#define ATD_FS_MSG_LEN 512
+#define ATD_FS_PART_LEN 1024
+
+struct atd_fixed {
+    atd_ctx *ctx;
+    const atd_model *model;
+    atd_fixed_opts opts;
+
+    /* Run. */
+    atd_row_fn row;
+    void *user;
+    double t0, t_end, dt, t_out; /* samples at t0 + k*dt, the last exactly t_end */
+    long k;
+    long n_grid;                 /* index of the grid point reached last */
+    double t;                    /* current time */
+    int finished;                /* the row at t_end has been emitted */
+
+    /* Workspace, nx each: state, derivative, Runge-Kutta stages, sub-step end point. */
+    double *x, *f, *xs, *k2, *k3, *k4, *x1, *f1, *xi;
+    /* ng each: indicators at t, at the target, at a trial time; reference signs; roots. */
+    double *g, *g1, *gi, *glo;
+    int *sref;
+    int *roots;
+    double *y; /* ny outputs */
+
+    double t_instant; /* time of the last event update */
+    int n_instant;    /* event updates in the current instant */
+    long n_events;    /* events of the run */
+
+    atd_solver_stats stats;
+};
+
+static double same_instant_tol(double t)
+{
+    return ATD_FS_SAME_INSTANT_REL * fmax(1.0, fabs(t));
+}
+
+/* ---- messages ------------------------------------------------------------------------- */
+
+#if defined(__GNUC__)
+#define ATD_FS_PRINTF(fmt_index, first_arg) __attribute__((format(printf, fmt_index, first_arg)))
+#else
+#define ATD_FS_PRINTF(fmt_index, first_arg)
+#endif
+
+static const char *state_name(const atd_model *m, size_t i)
+{
+    return m->state_names != NULL && m->state_names[i] != NULL ? m->state_names[i] : "unnamed";
+}
+
+/* Records a failure: what went wrong (after the model's own message, when it left one),
+ * then the time, the mode and the named state. */
+static int fail(atd_fixed *f, int status, double t, const char *fmt, ...) ATD_FS_PRINTF(4, 5);
+
+static int fail(atd_fixed *f, int status, double t, const char *fmt, ...)
+{
+    const atd_model *m = f->model;
+    char what[ATD_FS_PART_LEN], model_msg[ATD_FS_PART_LEN], mode[ATD_FS_MSG_LEN];
+    char state[ATD_FS_PART_LEN];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(what, sizeof what, fmt, ap);
+    va_end(ap);
+    model_msg[0] = '\0';
+    if (m->ctx != NULL && atd_ctx_status(m->ctx) != ATD_OK) {
+        status = atd_ctx_status(m->ctx);
+        snprintf(model_msg, sizeof model_msg, "%s; ", atd_ctx_message(m->ctx));
+    }
+    mode[0] = '\0';
+    if (m->ops->describe_mode != NULL) {
+        m->ops->describe_mode(m->self, mode, sizeof mode);
+        mode[sizeof mode - 1] = '\0';
+    }
+    size_t used = 0;
+    state[0] = '\0';
+    for (size_t i = 0; i < m->nx && used < sizeof state; i++) {
+        int n = snprintf(state + used, sizeof state - used, "%s%s = %.9g", i ? ", " : "",
+                         state_name(m, i), f->x[i]);
+        if (n < 0) {
+            break;
+        }
+        used += (size_t)n;
+    }
+    return atd_ctx_error(f->ctx, status, "%s%s [t = %.12g s; mode: %s; state: %s]", model_msg,
+                         what, t, mode[0] != '\0' ? mode : "not described", state);
+}
+
+/* ---- model calls ------------------------------------------------------------------------ */
+
+static int derivatives(atd_fixed *f, double t, const double *x, double *dxdt)
+{
+    const atd_model *m = f->model;
+    f->stats.rhs_evals++;
+    int rc = m->ops->derivatives(m->self, t, x, dxdt);
+    if (rc != 0) {
+        return fail(f, ATD_ERR_MODEL, t, "model derivatives returned %d", rc);
+    }
+    for (size_t i = 0; i < m->nx; i++) {
+        if (!isfinite(dxdt[i])) {
+            return fail(f, ATD_ERR_MODEL, t,
+                        "derivatives gave a non-finite value for d(%s)/dt (the fixed step "
+                        "%g s may be too large for this model)", state_name(m, i),
+                        f->opts.step_s);
+        }
+    }
+    return ATD_OK;
+}
+
+static int indicators(atd_fixed *f, double t, const double *x, double *g)
+{
+    const atd_model *m = f->model;
+    if (m->ng == 0) {
+        return ATD_OK;
+    }
+    f->stats.root_evals++;
+    int rc = m->ops->event_indicators(m->self, t, x, g);
+    if (rc != 0) {
+        return fail(f, ATD_ERR_MODEL, t, "model event_indicators returned %d", rc);
+    }
+    for (size_t i = 0; i < m->ng; i++) {
+        if (!isfinite(g[i])) {
+            return fail(f, ATD_ERR_MODEL, t, "event_indicators gave a non-finite value in "
+                        "component %zu", i);
+        }
+    }
+    return ATD_OK;
+}
+
+static int next_time_event(atd_fixed *f, double t, double *te)
+{
+    const atd_model *m = f->model;
+    *te = m->ops->next_time_event != NULL ? m->ops->next_time_event(m->self, t) : INFINITY;
+    if (!(*te > t)) {
+        return fail(f, ATD_ERR_MODEL, t,
+                    "model next_time_event returned %.17g, not a time after t", *te);
+    }
+    if (*te > f->t_end) {
+        *te = INFINITY;
+    }
+    return ATD_OK;
+}
+
+static int emit(atd_fixed *f, double t, const double *x, atd_row_kind kind)
+{
+    const atd_model *m = f->model;
+    if (f->row == NULL) {
+        return ATD_OK;
+    }
+    if (m->ny > 0) {
+        int rc = m->ops->outputs(m->self, t, x, f->y);
+        if (rc != 0) {
+            return fail(f, ATD_ERR_MODEL, t, "model outputs returned %d", rc);
+        }
+    }
+    f->stats.rows++;
+    int rc = f->row(f->user, t, f->y, m->ny, kind);
+    if (rc != 0) {
+        if (atd_ctx_status(f->ctx) == ATD_OK) {
+            atd_ctx_error(f->ctx, rc, "output row callback returned %d at t = %.12g s", rc, t);
+        }
+        return rc;
+    }
+    return ATD_OK;
+}
+
+static int sign(double v)
+{
+    return (v > 0.0) - (v < 0.0);
+}
+
+/* Reference signs from fresh indicator values: zero means "not known yet". */
+static void reset_signs(atd_fixed *f)
+{
+    for (size_t i = 0; i < f->model->ng; i++) {
+        f->sref[i] = sign(f->g[i]);
+    }
+}
+
+/* An indicator with no sign yet takes the one of its first non-zero value. */
+static void adopt_signs(atd_fixed *f, const double *g)
+{
+    for (size_t i = 0; i < f->model->ng; i++) {
+        if (f->sref[i] == 0) {
+            f->sref[i] = sign(g[i]);
+        }
+    }
+}
+
+/* Whether any indicator is strictly opposite to its reference sign in g. */
+static int crossed(const atd_fixed *f, const double *g)
+{
+    for (size_t i = 0; i < f->model->ng; i++) {
+        if (f->sref[i] != 0 && sign(g[i]) == -f->sref[i]) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* ---- events ----------------------------------------------------------------------------- */
+
+/* One event update at t: the chattering guard, then the model's update of f->x. */
+static int update(atd_fixed *f, double t, const int *roots)
+{
+    const atd_model *m = f->model;
+    if (f->n_instant > 0 && fabs(t - f->t_instant) <= same_instant_tol(t)) {
+        f->n_instant++;
+    } else {
+        f->n_instant = 1;
+    }
+    f->t_instant = t;
+    if (f->n_instant > f->opts.max_events_per_instant) {
+        return fail(f, ATD_ERR_EVENTS, t,
+                    "more than max_events_per_instant = %d event updates at one instant "
+                    "(the model chatters)", f->opts.max_events_per_instant);
+    }
+    int changed = 0;
+    int rc = m->ops->event_update(m->self, t, f->x, roots, &changed);
+    if (rc != 0) {
+        return fail(f, ATD_ERR_MODEL, t, "model event_update returned %d", rc);
+    }
+    for (size_t i = 0; i < m->nx; i++) {
+        if (!isfinite(f->x[i])) {
+            return fail(f, ATD_ERR_MODEL, t, "event_update left state %zu (%s) non-finite", i,
+                        state_name(m, i));
+        }
+    }
+    return ATD_OK;
+}
+
+/* An event instant at t on f->x: PRE row, the update for the roots (may be NULL) and/or the
+ * time event, POST row; then derivatives and indicators afresh. */
+static int handle_event(atd_fixed *f, double t, const int *roots, int time_event)
+{
+    f->n_events += (roots != NULL) + (time_event != 0);
+    if (f->opts.max_events > 0 && f->n_events > f->opts.max_events) {
+        return fail(f, ATD_ERR_EVENTS, t, "more than max_events = %ld events in the run",
+                    f->opts.max_events);
+    }
+    int status = emit(f, t, f->x, ATD_ROW_PRE_EVENT);
+    if (status == ATD_OK && roots != NULL) {
+        f->stats.state_events++;
+        status = update(f, t, roots);
+    }
+    if (status == ATD_OK && time_event) {
+        f->stats.time_events++;
+        status = update(f, t, NULL);
+    }
+    if (status == ATD_OK) {
+        status = emit(f, t, f->x, ATD_ROW_POST_EVENT);
+    }
+    if (status == ATD_OK) {
+        status = derivatives(f, t, f->x, f->f);
+    }
+    if (status == ATD_OK) {
+        status = indicators(f, t, f->x, f->g);
+    }
+    reset_signs(f);
+    f->t = t;
+    return status;
+}
+
+/* ---- one sub-step ----------------------------------------------------------------------- */
+
+/* The cubic Hermite interpolant of (ta, xa, fa) and (ta + h, xb, fb) at ta + theta*h. */
+static void hermite(size_t n, double theta, double h, const double *xa, const double *fa,
+                    const double *xb, const double *fb, double *out)
+{
+    double t2 = theta * theta, t3 = t2 * theta;
+    double h00 = 2.0 * t3 - 3.0 * t2 + 1.0, h10 = (t3 - 2.0 * t2 + theta) * h;
+    double h01 = 3.0 * t2 - 2.0 * t3, h11 = (t3 - t2) * h;
+    for (size_t i = 0; i < n; i++) {
+        out[i] = h00 * xa[i] + h10 * fa[i] + h01 * xb[i] + h11 * fb[i];
+    }
+}
+
+/* The state of the sub-step [f->t, tb] at time t into out. */
+static void interpolate(atd_fixed *f, double tb, double t, double *out)
+{
+    double h = tb - f->t;
+    hermite(f->model->nx, (t - f->t) / h, h, f->x, f->f, f->x1, f->f1, out);
+}
+
+/* RK4 from (f->t, f->x) with k1 = f->f over h: f->x1, then f->f1 and f->g1 at t + h. When
+ * the sub-step ends at a time event (at_event), the derivatives there are taken at the double
+ * just below it: the model's inputs are right-continuous, and the value they jump to at the
+ * event belongs after the event update, not to the sub-step leading to it (evaluated at the
+ * event itself, a throttle snap would leak into the last stage and cost a first-order error).
+ * The indicators keep the event time, so a crossing exactly there is still found. */
+static int rk4(atd_fixed *f, double h, int at_event)
+{
+    size_t n = f->model->nx;
+    double t = f->t;
+    double t_end_stage = at_event ? nextafter(t + h, -INFINITY) : t + h;
+    const double *x = f->x, *k1 = f->f;
+    double *xs = f->xs, *k2 = f->k2, *k3 = f->k3, *k4 = f->k4;
+    for (size_t i = 0; i < n; i++) {
+        xs[i] = x[i] + 0.5 * h * k1[i];
+    }
+    int status = derivatives(f, t + 0.5 * h, xs, k2);
+    for (size_t i = 0; status == ATD_OK && i < n; i++) {
+        xs[i] = x[i] + 0.5 * h * k2[i];
+    }
+    if (status == ATD_OK) {
+        status = derivatives(f, t + 0.5 * h, xs, k3);
+    }
+    for (size_t i = 0; status == ATD_OK && i < n; i++) {
+        xs[i] = x[i] + h * k3[i];
+    }
+    if (status == ATD_OK) {
+        status = derivatives(f, t_end_stage, xs, k4);
+    }
+    for (size_t i = 0; status == ATD_OK && i < n; i++) {
+        f->x1[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+    }
+    if (status == ATD_OK) {
+        status = derivatives(f, t_end_stage, f->x1, f->f1);
+    }
+    if (status == ATD_OK) {
+        status = indicators(f, t + h, f->x1, f->g1);
+    }
+    return status;
+}
+
+/* Brackets the first crossing in the sub-step [f->t, tb] (Illinois method on the Hermite
+ * interpolant, after CVODE's cvRootfind): *tr is the right end of the final bracket, where
+ * the crossed indicators have their new sign; f->roots gets +1 / -1 for those that crossed
+ * upward / downward, and f->xi the state at *tr. Uses f->g1 (the indicators at tb) as the
+ * right end's values. */
+static int locate(atd_fixed *f, double tb, double *tr)
+{
+    size_t ng = f->model->ng;
+    double tlo = f->t, thi = tb;
+    double *glo = f->glo, *ghi = f->g1;
+    memcpy(glo, f->g, ng * sizeof *glo);
+    double alpha = 1.0;
+    int side = 0, side_prev = -1;
+    int xi_at_hi = 0; /* f->xi holds the state at thi */
+    /* The bracket cannot shrink below a few units of round-off of t. */
+    double tol = fmax(f->opts.event_tol_s, 8.0 * DBL_EPSILON * fabs(tb));
+    while (thi - tlo > tol) {
+        /* Illinois: a side kept twice halves the weight of its stale end. */
+        alpha = side_prev == side ? (side == 2 ? alpha * 2.0 : alpha * 0.5) : 1.0;
+        /* The secant step on the crossed indicator that is closest to its zero. */
+        double frac_max = -1.0;
+        size_t imax = 0;
+        for (size_t i = 0; i < ng; i++) {
+            if (f->sref[i] != 0 && sign(ghi[i]) == -f->sref[i]) {
+                double d = ghi[i] - alpha * glo[i];
+                double frac = d != 0.0 ? fabs(ghi[i] / d) : 0.0;
+                if (frac > frac_max) {
+                    frac_max = frac;
+                    imax = i;
+                }
+            }
+        }
+        double d = ghi[imax] - alpha * glo[imax];
+        double width = thi - tlo;
+        double tmid = d != 0.0 ? thi - width * ghi[imax] / d : tlo + 0.5 * width;
+        /* A secant step that lands within the tolerance of an end means the root is there:
+         * the trial goes one tolerance inside instead, so that it either closes the bracket
+         * to the tolerance or moves that end. (Creeping up on the root with ever smaller
+         * steps from the far end cost as many indicator evaluations again.) */
+        if (width <= 2.0 * tol) {
+            tmid = tlo + 0.5 * width;
+        } else if (!(tmid - tlo >= tol)) {
+            tmid = tlo + tol;
+        } else if (!(thi - tmid >= tol)) {
+            tmid = thi - tol;
+        }
+        if (!(tmid > tlo && tmid < thi)) {
+            break;
+        }
+        interpolate(f, tb, tmid, f->xi);
+        int status = indicators(f, tmid, f->xi, f->gi);
+        if (status != ATD_OK) {
+            return status;
+        }
+        side_prev = side;
+        if (crossed(f, f->gi)) {
+            thi = tmid;
+            memcpy(ghi, f->gi, ng * sizeof *ghi);
+            xi_at_hi = 1;
+            side = 1;
+        } else {
+            tlo = tmid;
+            memcpy(glo, f->gi, ng * sizeof *glo);
+            xi_at_hi = 0;
+            side = 2;
+        }
+    }
+    for (size_t i = 0; i < ng; i++) {
+        f->roots[i] = (f->sref[i] != 0 && sign(ghi[i]) == -f->sref[i]) ? sign(ghi[i]) : 0;
+    }
+    if (!xi_at_hi) {
+        interpolate(f, tb, thi, f->xi);
+    }
+    *tr = thi;
+    return ATD_OK;
+}
+
+/* t, or t_end when t falls on the instant of a finite t_end. */
+static double snap_to_end(const atd_fixed *f, double t)
+{
+    return isfinite(f->t_end) && f->t_end - t <= same_instant_tol(f->t_end) ? f->t_end : t;
+}
+
+/* After the sample at f->t_out: the next output time t0 + k*dt (the last one exactly
+ * t_end), or the end of the rows. */
+static void next_sample(atd_fixed *f)
+{
+    if (f->t_out >= f->t_end) {
+        f->finished = 1;
+        return;
+    }
+    f->k++;
+    double t = f->t0 + (double)f->k * f->dt;
+    f->t_out = snap_to_end(f, t);
+}
+
+/* SAMPLE rows at the output times inside the sub-step [f->t, tb] strictly before the
+ * instant of t_stop, from the interpolant. The samples go through f->xs (free once the
+ * sub-step's stages are done), so that f->xi keeps a located event's state. */
+static int sample_inside(atd_fixed *f, double tb, double t_stop)
+{
+    while (!f->finished && f->t_out < t_stop - same_instant_tol(t_stop)) {
+        double ts = f->t_out;
+        if (f->row != NULL) {
+            interpolate(f, tb, ts, f->xs);
+        }
+        int status = emit(f, ts, f->xs, ATD_ROW_SAMPLE);
+        if (status != ATD_OK) {
+            return status;
+        }
+        next_sample(f);
+    }
+    return ATD_OK;
+}
+
+/* ---- public ------------------------------------------------------------------------------ */
+
+void atd_fixed_opts_default(atd_fixed_opts *o)
+{
+    if (o == NULL) {
+        return;
+    }
+    *o = (atd_fixed_opts){
+        .step_s = 1e-3,
+        .event_tol_s = 1e-12,
+        .max_events_per_instant = 50,
+        .max_events = 1000000,
+        .cancel = NULL,
+    };
+}
+
+static int check(atd_ctx *ctx, const atd_model *m, const atd_fixed_opts *o)
+{
+    if (m == NULL || m->ops == NULL || m->ops->derivatives == NULL ||
+        m->ops->event_update == NULL) {
+        return atd_ctx_error(ctx, ATD_ERR_INVALID, "atd_fixed_create: the model lacks its ops, "
+                             "derivatives or event_update");
+    }
+    if (m->nx == 0 || (m->ng > 0 && m->ops->event_indicators == NULL) ||
+        (m->ny > 0 && m->ops->outputs == NULL)) {
+        return atd_ctx_error(ctx, ATD_ERR_INVALID,
+                             "atd_fixed_create: model with nx = %zu, ng = %zu, ny = %zu lacks "
+                             "states, event_indicators or outputs", m->nx, m->ng, m->ny);
+    }
+    if (!(o->step_s > 0.0) || !isfinite(o->step_s)) {
+        return atd_ctx_error(ctx, ATD_ERR_INVALID, "fixed step_s = %g s must be finite and > 0",
+                             o->step_s);
+    }
+    if (!(o->event_tol_s > 0.0) || !isfinite(o->event_tol_s)) {
+        return atd_ctx_error(ctx, ATD_ERR_INVALID,
+                             "fixed event_tol_s = %g s must be finite and > 0", o->event_tol_s);
+    }
+    if (o->max_events_per_instant < 1 || o->max_events < 0) {
+        return atd_ctx_error(ctx, ATD_ERR_INVALID,
+                             "fixed max_events_per_instant = %d must be >= 1 and max_events = "
+                             "%ld >= 0", o->max_events_per_instant, o->max_events);
+    }
+    return ATD_OK;
+}
+
+void atd_fixed_destroy(atd_fixed *f)
+{
+    if (f != NULL) {
+        free(f->x);
+        free(f->g);
+        free(f->sref);
+        free(f);
+    }
+}
+
+atd_fixed *atd_fixed_create(atd_ctx *ctx, const atd_model *model, const atd_fixed_opts *opts)
+{
+    atd_fixed_opts o;
+    if (opts != NULL) {
+        o = *opts;
+    } else {
+        atd_fixed_opts_default(&o);
+    }
+    if (check(ctx, model, &o) != ATD_OK) {
+        return NULL;
+    }
+    atd_fixed *f = calloc(1, sizeof *f);
+    if (f == NULL) {
+        atd_ctx_error(ctx, ATD_ERR_NOMEM, "atd_fixed_create: out of memory");
+        return NULL;
+    }
+    f->ctx = ctx;
+    f->model = model;
+    f->opts = o;
+    size_t nx = model->nx, ng = model->ng > 0 ? model->ng : 1;
+    size_t ny = model->ny > 0 ? model->ny : 1;
+    /* One block of 9 state-sized vectors and the outputs, one of 4 indicator-sized ones, one
+     * of the integer flags. */
+    f->x = malloc((9 * nx + ny) * sizeof *f->x);
+    f->g = malloc(4 * ng * sizeof *f->g);
+    f->sref = malloc(2 * ng * sizeof *f->sref);
+    if (f->x == NULL || f->g == NULL || f->sref == NULL) {
+        atd_fixed_destroy(f);
+        atd_ctx_error(ctx, ATD_ERR_NOMEM, "atd_fixed_create: out of memory for %zu states",
+                      nx);
+        return NULL;
+    }
+    f->f = f->x + nx;
+    f->xs = f->x + 2 * nx;
+    f->k2 = f->x + 3 * nx;
+    f->k3 = f->x + 4 * nx;
+    f->k4 = f->x + 5 * nx;
+    f->x1 = f->x + 6 * nx;
+    f->f1 = f->x + 7 * nx;
+    f->xi = f->x + 8 * nx;
+    f->y = f->x + 9 * nx;
+    f->g1 = f->g + ng;
+    f->gi = f->g + 2 * ng;
+    f->glo = f->g + 3 * ng;
+    f->roots = f->sref + ng;
+    f->t = NAN;
+    return f;
+}
+
+int atd_fixed_start(atd_fixed *f, double t0, double t_end, double output_interval_s,
+                    const double *x, atd_row_fn row, void *user)
+{
+    const atd_model *m = f->model;
+    double t_far = isfinite(t_end) ? fmax(fabs(t0), fabs(t_end)) : fabs(t0);
+    if (!isfinite(t0) || !(t_end >= t0) || !(output_interval_s > same_instant_tol(t_far)) ||
+        !isfinite(output_interval_s)) {
+        return atd_ctx_error(f->ctx, ATD_ERR_INVALID,
+                             "atd_fixed_start: t0 = %g s, t_end = %g s and output_interval_s = "
+                             "%g s need a finite t0 <= t_end and a finite interval above the "
+                             "time resolution", t0, t_end, output_interval_s);
+    }
+    for (size_t i = 0; i < m->nx; i++) {
+        if (x == NULL || !isfinite(x[i])) {
+            return atd_ctx_error(f->ctx, ATD_ERR_INVALID,
+                                 "atd_fixed_start: initial state %zu (%s) is missing or not "
+                                 "finite", i, state_name(m, i));
+        }
+    }
+    atd_ctx_clear(f->ctx);
+    atd_ctx_clear(m->ctx);
+    memcpy(f->x, x, m->nx * sizeof *f->x);
+    memset(&f->stats, 0, sizeof f->stats);
+    f->row = row;
+    f->user = user;
+    f->t0 = f->t = t0;
+    f->t_end = t_end;
+    f->dt = output_interval_s;
+    f->k = 0;
+    f->t_out = t0; /* the first sample, emitted below */
+    f->n_grid = 0;
+    f->finished = 0;
+    f->n_instant = 0;
+    f->n_events = 0;
+    int status = update(f, t0, NULL);
+    if (status == ATD_OK) {
+        status = derivatives(f, t0, f->x, f->f);
+    }
+    if (status == ATD_OK) {
+        status = indicators(f, t0, f->x, f->g);
+    }
+    reset_signs(f);
+    if (status == ATD_OK) {
+        status = emit(f, t0, f->x, ATD_ROW_SAMPLE);
+    }
+    next_sample(f);
+    return status;
+}
+
+int atd_fixed_step(atd_fixed *f)
+{
+    const atd_model *m = f->model;
+    if (isnan(f->t)) {
+        return atd_ctx_error(f->ctx, ATD_ERR_INVALID, "atd_fixed_step before atd_fixed_start");
+    }
+    if (f->finished) {
+        return ATD_OK;
+    }
+    double t_grid = snap_to_end(f, fmin(f->t0 + (double)(f->n_grid + 1) * f->opts.step_s,
+                                        f->t_end));
+    for (;;) {
+        double t = f->t;
+        if (f->opts.cancel != NULL && *f->opts.cancel != 0) {
+            return fail(f, ATD_ERR_INTERRUPTED, t, "run interrupted by the cancel flag");
+        }
+        double te;
+        int status = next_time_event(f, t, &te);
+        if (status != ATD_OK) {
+            return status;
+        }
+        /* What falls on the current instant: its time event, then its sample. */
+        if (te - t <= same_instant_tol(t)) {
+            status = handle_event(f, fmax(t, te), NULL, 1);
+            if (status != ATD_OK) {
+                return status;
+            }
+            continue;
+        }
+        if (!f->finished && f->t_out - t <= same_instant_tol(t)) {
+            status = emit(f, fmax(t, f->t_out), f->x, ATD_ROW_SAMPLE);
+            if (status != ATD_OK) {
+                return status;
+            }
+            next_sample(f);
+            continue;
+        }
+        if (t_grid - t <= same_instant_tol(t)) {
+            break;
+        }
+        double tb = fmin(t_grid, te);
+        status = rk4(f, tb - t, te <= t_grid);
+        if (status != ATD_OK) {
+            return status;
+        }
+        if (m->ng > 0 && crossed(f, f->g1)) {
+            double tr;
+            status = locate(f, tb, &tr);
+            if (status == ATD_OK) {
+                status = sample_inside(f, tb, tr);
+            }
+            if (status != ATD_OK) {
+                return status;
+            }
+            int with_time = te - tr <= same_instant_tol(tr);
+            memcpy(f->x, f->xi, m->nx * sizeof *f->x);
+            status = handle_event(f, with_time ? fmax(tr, te) : tr, f->roots, with_time);
+            if (status != ATD_OK) {
+                return status;
+            }
+            continue;
+        }
+        status = sample_inside(f, tb, tb);
+        if (status != ATD_OK) {
+            return status;
+        }
+        /* The sub-step is accepted: its end point becomes the current state. */
+        memcpy(f->x, f->x1, m->nx * sizeof *f->x);
+        memcpy(f->f, f->f1, m->nx * sizeof *f->f);
+        memcpy(f->g, f->g1, m->ng * sizeof *f->g);
+        adopt_signs(f, f->g);
+        f->t = tb;
+        /* The time event the sub-step stopped at (asked for before the step). */
+        if (te - tb <= same_instant_tol(tb)) {
+            status = handle_event(f, fmax(tb, te), NULL, 1);
+            if (status != ATD_OK) {
+                return status;
+            }
+        }
+    }
+    f->t = t_grid;
+    f->n_grid++;
+    f->stats.steps++;
+    return ATD_OK;
+}
+
+double atd_fixed_time(const atd_fixed *f)
+{
+    return f->t;
+}
+
+const double *atd_fixed_state(const atd_fixed *f)
+{
+    return f->x;
+}
+
+void atd_fixed_get_stats(const atd_fixed *f, atd_solver_stats *stats)
+{
+    if (stats != NULL) {
+        *stats = f->stats;
+    }
+}
+
+int atd_simulate_fixed(atd_ctx *ctx, const atd_model *model, double t0, double t_end,
+                       double output_interval_s, double *x, const atd_fixed_opts *opts,
+                       atd_row_fn row, void *user, atd_solver_stats *stats)
+{
+    if (stats != NULL) {
+        memset(stats, 0, sizeof *stats);
+    }
+    if (x == NULL) {
+        return atd_ctx_error(ctx, ATD_ERR_INVALID, "atd_simulate_fixed: initial state x is NULL");
+    }
+    atd_fixed *f = atd_fixed_create(ctx, model, opts);
+    if (f == NULL) {
+        return atd_ctx_status(ctx) != ATD_OK ? atd_ctx_status(ctx) : ATD_ERR_INVALID;
+    }
+    int status = atd_fixed_start(f, t0, t_end, output_interval_s, x, row, user);
+    while (status == ATD_OK && !f->finished) {
+        status = atd_fixed_step(f);
+    }
+    memcpy(x, f->x, model->nx * sizeof *x);
+    atd_fixed_get_stats(f, stats);
+    atd_fixed_destroy(f);
+    return status;
+}

@@ -1,0 +1,620 @@
+/* The fixed-step real-time mode (src/solver/fixed_step.c): fourth-order convergence on a
+ * decay, bounce times of a ball located inside the steps, input steps at exact time events,
+ * the rows of atd_simulate, the step-by-step API, every failure path; and on the paper
+ * scenarios at h = 1 ms: final speeds within 1e-3 relative of CVODE (in fact about 1e-7),
+ * every shift, lock and stator event within one step of CVODE's, the energy balance closed to
+ * 1e-6 of the work and the speed ratio exactly 1 while the clutch is locked; and the CLI's
+ * --fixed-step option. */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+
+#include "atdrive/assembly.h"
+#include "atdrive/scenario.h"
+#include "atdrive/solver.h"
+#include "atdrive/status.h"
+#include "test_util.h"
+
+#define MAX_ROWS 8192
+
+typedef struct recorder {
+    size_t n;
+    double t[MAX_ROWS];
+    int kind[MAX_ROWS];
+    double y[MAX_ROWS][2];
+    size_t stop_after; /* when > 0, return ATD_ERR_IO from this row on */
+} recorder;
+
+static int record_row(void *user, double t, const double *y, size_t ny, atd_row_kind kind)
+{
+    recorder *r = user;
+    if (r->n < MAX_ROWS) {
+        r->t[r->n] = t;
+        r->kind[r->n] = (int)kind;
+        for (size_t i = 0; i < ny && i < 2; i++) {
+            r->y[r->n][i] = y[i];
+        }
+    }
+    r->n++;
+    return r->stop_after > 0 && r->n >= r->stop_after ? ATD_ERR_IO : 0;
+}
+
+static int contains(const char *haystack, const char *needle)
+{
+    return strstr(haystack, needle) != NULL;
+}
+
+static int no_update(void *self, double t, double *x, const int *roots, int *changed)
+{
+    (void)self;
+    (void)t;
+    (void)x;
+    (void)roots;
+    *changed = 0;
+    return 0;
+}
+
+static int copy_outputs(void *self, double t, const double *x, double *y)
+{
+    (void)self;
+    (void)t;
+    y[0] = x[0];
+    return 0;
+}
+
+/* ---- exponential decay x' = -k x: the order of the method ------------------------------- */
+
+typedef struct decay {
+    double k_1_s;
+    double blow_after_s; /* derivatives turn non-finite after this time */
+    atd_ctx *fail_ctx;   /* when set, they fail with a message on it instead */
+} decay;
+
+static int decay_derivatives(void *self, double t, const double *x, double *dxdt)
+{
+    decay *d = self;
+    if (t > d->blow_after_s && d->fail_ctx != NULL) {
+        return atd_ctx_error(d->fail_ctx, ATD_ERR_MODEL, "level sensor lost");
+    }
+    dxdt[0] = t > d->blow_after_s ? NAN : -d->k_1_s * x[0];
+    return 0;
+}
+
+static const atd_model_ops decay_ops = {
+    .derivatives = decay_derivatives,
+    .event_update = no_update,
+    .outputs = copy_outputs,
+};
+
+static const char *const decay_names[] = {"level_m"};
+
+static void test_decay(atd_ctx *ctx)
+{
+    decay d = {.k_1_s = 2.385, .blow_after_s = INFINITY};
+    atd_model m = {.self = &d, .ops = &decay_ops, .nx = 1, .ny = 1, .state_names = decay_names,
+                   .ctx = ctx};
+    atd_fixed_opts o;
+    atd_fixed_opts_default(&o);
+    ATD_CHECK(o.step_s == 1e-3 && o.event_tol_s == 1e-12 && o.max_events_per_instant == 50 &&
+              o.max_events == 1000000 && o.cancel == NULL);
+    double err[2];
+    for (int k = 0; k < 2; k++) {
+        o.step_s = k == 0 ? 0.04 : 0.02;
+        double x[1] = {1.7};
+        ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.0, 2.0, 0.5, x, &o, NULL, NULL, NULL),
+                         ATD_OK);
+        err[k] = fabs(x[0] - 1.7 * exp(-d.k_1_s * 2.0));
+    }
+    /* Halving the step divides the error by 2^4. */
+    printf("decay: errors %.3g and %.3g at h and h/2, ratio %.2f\n", err[0], err[1],
+           err[0] / err[1]);
+    ATD_CHECK(err[0] / err[1] > 14.0 && err[0] / err[1] < 18.0);
+
+    /* Rows: t0 + k*dt (0.3 is not a multiple of h: interpolated), the last at t_end. */
+    recorder *rec = calloc(1, sizeof *rec);
+    o.step_s = 1e-3;
+    double x[1] = {1.7};
+    atd_solver_stats st;
+    ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.25, 1.4, 0.3, x, &o, record_row, rec, &st),
+                     ATD_OK);
+    ATD_CHECK(rec->n == 5);
+    for (size_t i = 0; i < rec->n; i++) {
+        double t = i < 4 ? 0.25 + 0.3 * (double)i : 1.4;
+        ATD_CHECK(rec->t[i] == t && rec->kind[i] == ATD_ROW_SAMPLE);
+        ATD_CHECK_CLOSE(rec->y[i][0], 1.7 * exp(-d.k_1_s * (t - 0.25)), 1e-10, 0.0);
+    }
+    ATD_CHECK(st.steps == 1150 && st.rows == 5 && st.rhs_evals == 4 * 1150 + 1);
+
+    /* The same with atd_simulate and opts.fixed_step_s. */
+    atd_solver_opts so;
+    atd_solver_opts_default(&so);
+    so.fixed_step_s = 1e-3;
+    double x2[1] = {1.7};
+    rec->n = 0;
+    ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.25, 1.4, 0.3, x2, &so, record_row, rec, NULL),
+                     ATD_OK);
+    ATD_CHECK(rec->n == 5 && x2[0] == x[0]);
+
+    /* A derivative that turns non-finite ends the run with the state's name and the step. */
+    d.blow_after_s = 0.5;
+    x[0] = 1.7;
+    ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.0, 1.0, 0.1, x, &o, NULL, NULL, NULL),
+                     ATD_ERR_MODEL);
+    ATD_CHECK(contains(atd_ctx_message(ctx), "d(level_m)/dt"));
+    ATD_CHECK(contains(atd_ctx_message(ctx), "0.001 s may be too large"));
+    /* A failing derivative's own message comes first, with the time and the state. */
+    d.fail_ctx = ctx;
+    x[0] = 1.7;
+    ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.0, 1.0, 0.1, x, &o, NULL, NULL, NULL),
+                     ATD_ERR_MODEL);
+    ATD_CHECK(contains(atd_ctx_message(ctx), "level sensor lost"));
+    ATD_CHECK(contains(atd_ctx_message(ctx), "model derivatives returned"));
+    ATD_CHECK(contains(atd_ctx_message(ctx), "level_m = "));
+    d.fail_ctx = NULL;
+    d.blow_after_s = INFINITY;
+
+    /* A row callback that refuses a row stops the run with its status. */
+    rec->n = 0;
+    rec->stop_after = 3;
+    x[0] = 1.7;
+    ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.0, 1.0, 0.1, x, &o, record_row, rec, NULL),
+                     ATD_ERR_IO);
+    ATD_CHECK(rec->n == 3);
+
+    /* Cancellation. */
+    volatile sig_atomic_t cancel = 1;
+    o.cancel = &cancel;
+    x[0] = 1.7;
+    ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.0, 1.0, 0.1, x, &o, NULL, NULL, NULL),
+                     ATD_ERR_INTERRUPTED);
+    o.cancel = NULL;
+
+    /* Bad arguments. */
+    atd_fixed_opts bad = o;
+    bad.step_s = 0.0;
+    ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.0, 1.0, 0.1, x, &bad, NULL, NULL, NULL),
+                     ATD_ERR_INVALID);
+    bad = o;
+    bad.event_tol_s = NAN;
+    ATD_CHECK(atd_fixed_create(ctx, &m, &bad) == NULL);
+    ATD_CHECK(atd_ctx_status(ctx) == ATD_ERR_INVALID);
+    ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 1.0, 0.5, 0.1, x, &o, NULL, NULL, NULL),
+                     ATD_ERR_INVALID);
+    ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.0, 1.0, 0.1, NULL, &o, NULL, NULL, NULL),
+                     ATD_ERR_INVALID);
+    so.fixed_step_s = -1.0;
+    ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, 1.0, 0.1, x, &so, NULL, NULL, NULL),
+                     ATD_ERR_INVALID);
+
+    /* The step-by-step API, open-ended as in a real-time loop. */
+    atd_fixed *f = atd_fixed_create(ctx, &m, NULL);
+    ATD_CHECK(f != NULL);
+    if (f != NULL) {
+        ATD_CHECK_STATUS(atd_fixed_step(f), ATD_ERR_INVALID); /* not started */
+        double x0[1] = {1.7};
+        ATD_CHECK_STATUS(atd_fixed_start(f, 0.0, INFINITY, 0.1, x0, NULL, NULL), ATD_OK);
+        for (int i = 0; i < 1000; i++) {
+            ATD_CHECK(atd_fixed_step(f) == ATD_OK);
+        }
+        ATD_CHECK_CLOSE(atd_fixed_time(f), 1.0, 1e-12, 0.0);
+        ATD_CHECK_CLOSE(atd_fixed_state(f)[0], 1.7 * exp(-d.k_1_s), 1e-11, 0.0);
+        atd_fixed_get_stats(f, &st);
+        ATD_CHECK(st.steps == 1000);
+    }
+    atd_fixed_destroy(f);
+    atd_fixed_destroy(NULL);
+    free(rec);
+}
+
+/* ---- bouncing ball: state events inside the steps --------------------------------------- */
+
+typedef struct ball {
+    double g_m_s2, e;
+    long bounces;
+} ball;
+
+static int ball_derivatives(void *self, double t, const double *x, double *dxdt)
+{
+    ball *b = self;
+    (void)t;
+    dxdt[0] = x[1];
+    dxdt[1] = -b->g_m_s2;
+    return 0;
+}
+
+static int ball_indicators(void *self, double t, const double *x, double *g)
+{
+    (void)self;
+    (void)t;
+    g[0] = x[0];
+    return 0;
+}
+
+static int ball_update(void *self, double t, double *x, const int *roots, int *changed)
+{
+    ball *b = self;
+    (void)t;
+    *changed = 0;
+    if (roots != NULL && roots[0] < 0 && x[1] < 0.0) {
+        b->bounces++;
+        x[0] = 0.0;
+        x[1] = -b->e * x[1];
+        *changed = 1;
+    }
+    return 0;
+}
+
+static int ball_outputs(void *self, double t, const double *x, double *y)
+{
+    (void)self;
+    (void)t;
+    y[0] = x[0];
+    y[1] = x[1];
+    return 0;
+}
+
+static const atd_model_ops ball_ops = {
+    .derivatives = ball_derivatives,
+    .event_indicators = ball_indicators,
+    .event_update = ball_update,
+    .outputs = ball_outputs,
+};
+
+static void test_ball(atd_ctx *ctx)
+{
+    ball b = {.g_m_s2 = 9.80665, .e = 0.7312};
+    atd_model m = {.self = &b, .ops = &ball_ops, .nx = 2, .ng = 1, .ny = 2, .ctx = ctx};
+    recorder *rec = calloc(1, sizeof *rec);
+    double x[2] = {2.385, 0.0};
+    atd_solver_stats st;
+    ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.0, 3.5, 0.1, x, NULL, record_row, rec, &st),
+                     ATD_OK);
+    /* Analytic bounce times: the motion is a parabola, which RK4 and the cubic interpolant
+     * reproduce exactly, so the located times are exact to the bracket width. */
+    double t_b = sqrt(2.0 * 2.385 / b.g_m_s2), v = b.g_m_s2 * t_b;
+    size_t found = 0;
+    for (size_t i = 0; i < rec->n; i++) {
+        if (rec->kind[i] != ATD_ROW_PRE_EVENT) {
+            continue;
+        }
+        ATD_CHECK(rec->kind[i + 1] == ATD_ROW_POST_EVENT && rec->t[i + 1] == rec->t[i]);
+        ATD_CHECK_CLOSE(rec->t[i], t_b, 0.0, 1e-9);
+        ATD_CHECK(rec->y[i][1] < 0.0 && rec->y[i + 1][1] > 0.0 && rec->y[i + 1][0] == 0.0);
+        v *= b.e;
+        t_b += 2.0 * v / b.g_m_s2;
+        found++;
+    }
+    ATD_CHECK(found == 5 && b.bounces == 5 && st.state_events == 5);
+    ATD_CHECK(st.rows == 36 + 2 * 5);
+
+    /* Coarse steps and rows between the grid points: samples fall inside the steps that hold
+     * a bounce, before it; the bounce times stay exact. */
+    atd_fixed_opts o;
+    atd_fixed_opts_default(&o);
+    o.step_s = 0.01;
+    ball b2 = {.g_m_s2 = 9.80665, .e = 0.7312};
+    m.self = &b2;
+    rec->n = 0;
+    x[0] = 2.385;
+    x[1] = 0.0;
+    ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.0, 3.5, 0.0037, x, &o, record_row, rec, &st),
+                     ATD_OK);
+    t_b = sqrt(2.0 * 2.385 / b2.g_m_s2);
+    v = b2.g_m_s2 * t_b;
+    found = 0;
+    for (size_t i = 0; i < rec->n && i < MAX_ROWS; i++) {
+        if (rec->kind[i] == ATD_ROW_PRE_EVENT) {
+            ATD_CHECK_CLOSE(rec->t[i], t_b, 0.0, 1e-9);
+            ATD_CHECK_CLOSE(rec->y[i + 1][1], b2.e * v, 1e-9, 0.0);
+            v *= b2.e;
+            t_b += 2.0 * v / b2.g_m_s2;
+            found++;
+        } else if (rec->kind[i] == ATD_ROW_SAMPLE) {
+            ATD_CHECK(rec->y[i][0] >= -1e-12);
+        }
+    }
+    ATD_CHECK(found == 5 && b2.bounces == 5);
+    free(rec);
+}
+
+/* ---- input steps at time events, chattering ------------------------------------------- */
+
+typedef struct stepped {
+    double u, t_on_s, t_off_s, u_on;
+} stepped;
+
+static int stepped_derivatives(void *self, double t, const double *x, double *dxdt)
+{
+    stepped *s = self;
+    (void)t;
+    dxdt[0] = -0.873 * x[0] + s->u;
+    return 0;
+}
+
+static int stepped_update(void *self, double t, double *x, const int *roots, int *changed)
+{
+    stepped *s = self;
+    (void)x;
+    (void)roots;
+    *changed = 0;
+    s->u = (t >= s->t_on_s && t < s->t_off_s) ? s->u_on : 0.0;
+    return 0;
+}
+
+static double stepped_next(void *self, double t)
+{
+    stepped *s = self;
+    if (t < s->t_on_s) {
+        return s->t_on_s;
+    }
+    return t < s->t_off_s ? s->t_off_s : INFINITY;
+}
+
+static int stepped_outputs(void *self, double t, const double *x, double *y)
+{
+    stepped *s = self;
+    (void)t;
+    y[0] = x[0];
+    y[1] = s->u;
+    return 0;
+}
+
+static const atd_model_ops stepped_ops = {
+    .derivatives = stepped_derivatives,
+    .event_update = stepped_update,
+    .next_time_event = stepped_next,
+    .outputs = stepped_outputs,
+};
+
+static double stepped_exact(const stepped *s, double x0, double t)
+{
+    double a = 0.873;
+    double x = x0 * exp(-a * fmin(t, s->t_on_s));
+    if (t <= s->t_on_s) {
+        return x;
+    }
+    double ss = s->u_on / a, t1 = fmin(t, s->t_off_s);
+    x = ss + (x - ss) * exp(-a * (t1 - s->t_on_s));
+    return t <= s->t_off_s ? x : x * exp(-a * (t - s->t_off_s));
+}
+
+/* A relay that switches on the side it is about to leave (test_solver.c): on the surface
+ * x = 1 both modes push towards it, so every update causes the next crossing. */
+typedef struct relay {
+    int up;
+} relay;
+
+static int relay_derivatives(void *self, double t, const double *x, double *dxdt)
+{
+    relay *r = self;
+    (void)t;
+    (void)x;
+    dxdt[0] = r->up ? 1.0 : -1.0;
+    return 0;
+}
+
+static int relay_indicators(void *self, double t, const double *x, double *g)
+{
+    (void)self;
+    (void)t;
+    g[0] = x[0] - 1.0;
+    return 0;
+}
+
+static int relay_update(void *self, double t, double *x, const int *roots, int *changed)
+{
+    relay *r = self;
+    (void)t;
+    *changed = 0;
+    if (roots != NULL && roots[0] != 0) {
+        r->up = !r->up;
+        x[0] = r->up ? 1.0 - 1e-15 : 1.0 + 1e-15;
+        *changed = 1;
+    }
+    return 0;
+}
+
+static const atd_model_ops relay_ops = {
+    .derivatives = relay_derivatives,
+    .event_indicators = relay_indicators,
+    .event_update = relay_update,
+};
+
+static void test_time_events(atd_ctx *ctx)
+{
+    /* 1.2345 s lies inside a step, 2.5 s on the output grid. */
+    stepped s = {.t_on_s = 1.2345, .t_off_s = 2.5, .u_on = 3.21};
+    atd_model m = {.self = &s, .ops = &stepped_ops, .nx = 1, .ny = 2, .ctx = ctx};
+    recorder *rec = calloc(1, sizeof *rec);
+    double x[1] = {0.917};
+    atd_solver_stats st;
+    ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.0, 3.0, 0.5, x, NULL, record_row, rec, &st),
+                     ATD_OK);
+    ATD_CHECK(st.time_events == 2 && st.state_events == 0);
+    ATD_CHECK(rec->n == 7 + 4);
+    int seen_on = 0, seen_off = 0;
+    for (size_t i = 0; i < rec->n; i++) {
+        ATD_CHECK_CLOSE(rec->y[i][0], stepped_exact(&s, 0.917, rec->t[i]), 1e-10, 1e-12);
+        if (rec->kind[i] == ATD_ROW_PRE_EVENT) {
+            ATD_CHECK(rec->kind[i + 1] == ATD_ROW_POST_EVENT && rec->t[i + 1] == rec->t[i]);
+            seen_on |= rec->t[i] == 1.2345 && rec->y[i][1] == 0.0 && rec->y[i + 1][1] == 3.21;
+            if (rec->t[i] == 2.5) {
+                /* On an output time: PRE, POST, then the SAMPLE with the new input. */
+                seen_off = rec->kind[i + 2] == ATD_ROW_SAMPLE && rec->t[i + 2] == 2.5 &&
+                           rec->y[i + 2][1] == 0.0;
+            }
+        }
+    }
+    ATD_CHECK(seen_on && seen_off);
+    ATD_CHECK(rec->t[rec->n - 1] == 3.0);
+
+    /* A model that toggles its mode at one instant ends the run there. */
+    relay r = {.up = 1};
+    atd_model mr = {.self = &r, .ops = &relay_ops, .nx = 1, .ng = 1, .ctx = ctx};
+    x[0] = 0.0;
+    ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &mr, 0.0, 3.0, 0.5, x, NULL, NULL, NULL, &st),
+                     ATD_ERR_EVENTS);
+    ATD_CHECK(contains(atd_ctx_message(ctx), "max_events_per_instant = 50"));
+    ATD_CHECK(contains(atd_ctx_message(ctx), "t = 1"));
+    ATD_CHECK(st.state_events == 51);
+    free(rec);
+}
+
+/* ---- the paper scenarios against CVODE -------------------------------------------------- */
+
+static const char *const mode_names[] = {"stator_held", "flow_mode", "lockup_state",
+                                         "turbine_held", "gear", "selector", "fuel_cut"};
+enum { N_MODES = sizeof mode_names / sizeof mode_names[0], MAX_CHANGES = 256 };
+
+typedef struct watch {
+    const atd_var *vars;
+    size_t ny;
+    int col[N_MODES];
+    int c_sr, c_lock, c_selector;
+    double pre[N_MODES];
+    double t_change[MAX_CHANGES];
+    int what[MAX_CHANGES]; /* mode column, or -1 for a flow reversal in neutral */
+    size_t n_changes;
+    long locked_rows, locked_sr_not_1;
+} watch;
+
+static int column(const watch *w, const char *name)
+{
+    for (size_t i = 0; i < w->ny; i++) {
+        if (strcmp(w->vars[i].name, name) == 0) {
+            return (int)i;
+        }
+    }
+    return -1;
+}
+
+static int watch_row(void *user, double t, const double *y, size_t ny, atd_row_kind kind)
+{
+    watch *w = user;
+    (void)ny;
+    if (w->c_lock >= 0 && y[w->c_lock] == 2.0) {
+        w->locked_rows++;
+        w->locked_sr_not_1 += y[w->c_sr] != 1.0;
+    }
+    for (int k = 0; k < N_MODES; k++) {
+        if (w->col[k] < 0) {
+            continue;
+        }
+        if (kind == ATD_ROW_PRE_EVENT) {
+            w->pre[k] = y[w->col[k]];
+        } else if (kind == ATD_ROW_POST_EVENT && y[w->col[k]] != w->pre[k] &&
+                   w->n_changes < MAX_CHANGES) {
+            /* Flow reversals of the free turbine in neutral drift with any perturbation
+             * (test_accuracy.c); they are counted, not timed. */
+            int neutral_flow = w->c_selector >= 0 && y[w->c_selector] == 0.0 &&
+                               strcmp(mode_names[k], "flow_mode") == 0;
+            w->what[w->n_changes] = neutral_flow ? -1 : k;
+            w->t_change[w->n_changes++] = t;
+        }
+    }
+    return 0;
+}
+
+static void test_paper(atd_ctx *ctx, const char *name)
+{
+    char path[1024];
+    snprintf(path, sizeof path, "%s/scenarios/%s.cfg", ATD_SOURCE_DIR, name);
+    atd_scenario *s = atd_scenario_load(ctx, path);
+    ATD_CHECK(s != NULL);
+    if (s == NULL) {
+        return;
+    }
+    static watch wc, wf;
+    atd_run_result rc, rf;
+    atd_scenario fs = *s;
+    fs.solver.fixed_step_s = 1e-3;
+    watch *w[2] = {&wc, &wf};
+    const atd_scenario *sc[2] = {s, &fs};
+    atd_run_result *res[2] = {&rc, &rf};
+    for (int k = 0; k < 2; k++) {
+        memset(w[k], 0, sizeof *w[k]);
+        w[k]->vars = atd_scenario_outputs(s->kind, &w[k]->ny);
+        for (int c = 0; c < N_MODES; c++) {
+            w[k]->col[c] = column(w[k], mode_names[c]);
+        }
+        w[k]->c_sr = column(w[k], "speed_ratio");
+        w[k]->c_lock = column(w[k], "lockup_state");
+        w[k]->c_selector = column(w[k], "selector");
+        ATD_CHECK_STATUS(atd_run_scenario(ctx, sc[k], watch_row, w[k], res[k]), ATD_OK);
+    }
+    const char *speed = s->kind == ATD_SCENARIO_DRIVELINE ? "vehicle_speed_m_s"
+                                                          : "turbine_speed_rad_s";
+    int cv = column(&wc, speed);
+    double dv = fabs(rf.final_row[cv] - rc.final_row[cv]) / fabs(rc.final_row[cv]);
+    ATD_CHECK(dv <= 1e-3);
+    double res_rel = fabs(rf.audit.residual_J / rf.audit.input_J);
+    ATD_CHECK(res_rel <= 1e-6);
+    ATD_CHECK(wf.locked_sr_not_1 == 0);
+    ATD_CHECK(wc.n_changes == wf.n_changes);
+    double worst_dt = 0.0;
+    for (size_t i = 0; i < wc.n_changes && i < wf.n_changes; i++) {
+        ATD_CHECK(wc.what[i] == wf.what[i]);
+        if (wc.what[i] >= 0) {
+            worst_dt = fmax(worst_dt, fabs(wc.t_change[i] - wf.t_change[i]));
+        }
+    }
+    ATD_CHECK(worst_dt <= 1e-3);
+    printf("%s at h = 1 ms: final %s %.3e relative from CVODE, mode changes %zu (worst time "
+           "difference %.1e s), energy residual %.1e, %ld locked rows all with SR = 1\n", name,
+           speed, dv, wf.n_changes, worst_dt, res_rel, wf.locked_rows);
+    atd_scenario_destroy(s);
+}
+
+/* ---- the command line ------------------------------------------------------------------ */
+
+/* Runs the CLI with args (output to the test's directory); returns its exit status and the
+ * first lines of its output in out. */
+static int cli(const char *args, char *out, size_t len)
+{
+    char cmd[2048];
+    snprintf(cmd, sizeof cmd, "'%s' %s 2>&1", ATD_CLI, args);
+    FILE *p = popen(cmd, "r");
+    if (p == NULL) {
+        return -1;
+    }
+    size_t n = fread(out, 1, len - 1, p);
+    out[n] = '\0';
+    int status = pclose(p);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+static void test_cli(void)
+{
+    static char out[16384];
+    ATD_CHECK(cli("run " ATD_SOURCE_DIR "/scenarios/fig04_rig_open.cfg --fixed-step 1e-3 --out "
+                  ATD_BINARY_DIR "/tests/fixed_step_cli --quiet", out, sizeof out) == 0);
+    ATD_CHECK(contains(out, "5000 steps") && contains(out, "fixed_step_cli/fig04_rig_open.csv"));
+    ATD_CHECK(cli("run " ATD_SOURCE_DIR "/scenarios/fig04_rig_open.cfg --fixed-step 0 --out "
+                  ATD_BINARY_DIR "/tests/fixed_step_cli", out, sizeof out) == 2);
+    ATD_CHECK(contains(out, "--fixed-step"));
+    ATD_CHECK(cli("run --help", out, sizeof out) == 0 && contains(out, "--fixed-step H"));
+}
+
+int main(void)
+{
+    atd_ctx *ctx = atd_ctx_create();
+    if (ctx == NULL) {
+        return 1;
+    }
+    test_decay(ctx);
+    test_ball(ctx);
+    test_time_events(ctx);
+    test_cli();
+    static const char *const paper[] = {"fig04_rig_lockup", "fig04_rig_open",
+                                        "fig07_accel_lockup", "fig07_accel_no_lockup",
+                                        "fig11_engine_braking", "fig11_neutral_coast"};
+    for (size_t i = 0; i < sizeof paper / sizeof paper[0]; i++) {
+        test_paper(ctx, paper[i]);
+    }
+    atd_ctx_destroy(ctx);
+    ATD_TEST_END();
+}
