@@ -317,7 +317,8 @@ static int run_one(paper *P, size_t k)
     r->sc->solver.cancel = &atd_cli_interrupted;
     rc = atd_run_scenario(P->ctx, r->sc, atd_table_append, &r->tab, &r->res);
     if (rc != ATD_OK) {
-        return atd_ctx_prefix(P->ctx, "scenario %s: ", r->sc->name);
+        atd_ctx_prefix(P->ctx, "scenario %s: ", r->sc->name);
+        return rc;
     }
     rc = check_columns(P, r);
     if (rc != ATD_OK) {
@@ -615,7 +616,8 @@ static int write_figure(paper *P, const char *stem, const atd_plot_figure *fig)
         snprintf(path, sizeof path, "%s/%s.%s", P->outdir, stem, ext[k]);
         int rc = atd_plot_write(P->ctx, fig, path);
         if (rc != ATD_OK) {
-            return atd_ctx_prefix(P->ctx, "figure %s: ", stem);
+            atd_ctx_prefix(P->ctx, "figure %s: ", stem);
+            return rc;
         }
     }
     return ATD_OK;

@@ -4,7 +4,7 @@
  * Model: Hendricks & Sorenson, "Mean Value Modelling of Spark Ignition Engines", SAE 900616
  * (1990), with the throttle constants of Hendricks et al., SAE 960037 (1996); volumetric and
  * pumping terms in the form of MVEMLib (Eriksson/Oeberg, Linkoeping); deceleration fuel cut-off
- * with rpm hysteresis as in rusefi dfco.cpp. The 2.0 L numbers are ours (notes table 3.3).
+ * with rpm hysteresis as in rusefi dfco.cpp. The 2.0 L numbers are ours (docs/model-engine.md).
  * Units: SI throughout; Hendricks' regressions take n in krpm and p in bar, converted here.
  *
  * States x: p_m, m_ff, mdot_lag, u_i, m_fuel. Inputs: throttle angle alpha [deg], crank speed w.
@@ -176,9 +176,9 @@ static const atd_param_desc engine_entries[] = {
     ENG_REAL(efficiency_scale, "efficiency_scale", 1.0, 0.0, 2.0, 1, 0, "-",
              "factor k_eta on the indicated efficiency of SAE 900616 (1.04: modern 2 L, ours)"),
     ENG_REAL(lambda_efficiency_cap, "lambda_efficiency_cap", 1.0, 0.8, 2.0, 0, 0, "-",
-             "eta_lambda is held at its value at this lambda for leaner mixtures (notes 2.6)"),
+             "eta_lambda is held at its value at this lambda for leaner mixtures"),
     ENG_REAL(lambda_misfire, "lambda_misfire", 1.0, 1.0, 3.0, 0, 0, "-",
-             "lean misfire limit: no indicated torque above this lambda (notes 2.6)"),
+             "lean misfire limit: no indicated torque above this lambda"),
     ENG_REAL(fmep_f0_bar, "fmep_f0_bar", 1.0, 0.0, 5.0, 0, 0, "bar",
              "friction mean effective pressure FMEP = f0 + f1 n + f2 n^2, constant (ours)"),
     ENG_REAL(fmep_f1_bar, "fmep_f1_bar_per_krpm", 1.0, -1.0, 2.0, 0, 0, "bar/krpm",
@@ -188,11 +188,11 @@ static const atd_param_desc engine_entries[] = {
     ENG_REAL(film_tau_scale, "film_tau_scale", 1.0, 0.0, 10.0, 1, 0, "-",
              "factor on the fuel film time constant of SAE 900616 (about 0.3 for modern PFI)"),
     ENG_REAL(film_fraction_max, "film_fraction_max", 1.0, 0.0, 1.0, 0, 1, "-",
-             "upper clamp of the film fraction regression X of SAE 900616 (notes 2.5)"),
+             "upper clamp of the film fraction regression X of SAE 900616"),
     ENG_REAL(film_tau_min_s, "film_tau_min_s", 1.0, 0.0, 10.0, 1, 0, "s",
-             "lower clamp of the film time constant regression of SAE 900616 (notes 2.5)"),
+             "lower clamp of the film time constant regression of SAE 900616"),
     ENG_REAL(film_tau_max_s, "film_tau_max_s", 1.0, 0.0, 10.0, 1, 0, "s",
-             "upper clamp of the film time constant regression of SAE 900616 (notes 2.5)"),
+             "upper clamp of the film time constant regression of SAE 900616"),
     ENG_REAL(crank_inertia_kg_m2, "crank_inertia_kg_m2", 1.0, 0.0, 10.0, 1, 0, "kg m^2",
              "crank, flywheel and flexplate inertia without the converter pump (model.md 3)"),
     ENG_REAL(idle_speed_rad_s, "idle_speed_rpm", ATD_RPM, 0.0, 5000.0, 1, 0, "rpm",
@@ -204,7 +204,7 @@ static const atd_param_desc engine_entries[] = {
     ENG_REAL(isc_antiwindup_time_s, "isc_antiwindup_time_s", 1.0, 0.0, 100.0, 1, 0, "s",
              "back-calculation anti-windup time constant T_aw of the idle PI (model.md 3)"),
     ENG_REAL(dashpot_valve, "dashpot_valve", 1.0, 0.0, 1.0, 0, 0, "-",
-             "idle valve position held during the fuel cut (dash-pot, notes 4, ours)"),
+             "idle valve position held during the fuel cut (dash-pot, ours)"),
     ENG_REAL(closed_throttle_deg, "closed_throttle_deg", 1.0, 0.0, 90.0, 1, 1, "deg",
              "the throttle counts as closed below this plate angle (model.md 3)"),
     ENG_REAL(fuel_cut_on_rad_s, "fuel_cut_on_rpm", ATD_RPM, 0.0, 20000.0, 1, 0, "rpm",
@@ -212,7 +212,7 @@ static const atd_param_desc engine_entries[] = {
     ENG_REAL(fuel_cut_off_rad_s, "fuel_cut_off_rpm", ATD_RPM, 0.0, 20000.0, 1, 0, "rpm",
              "fuel resumes below this speed (rusefi dfco.cpp hysteresis, model.md 3)"),
     ENG_REAL(min_speed_rad_s, "min_speed_rad_s", 1.0, 0.0, 100.0, 1, 0, "rad/s",
-             "numerical guard: divisions by crank speed use at least this speed (notes 8)"),
+             "numerical guard: divisions by crank speed use at least this speed"),
 };
 static const atd_param_table engine_table = {"engine", engine_entries,
                                              sizeof engine_entries / sizeof engine_entries[0]};

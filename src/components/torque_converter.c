@@ -491,7 +491,7 @@ int atd_tc_stall_closed_form(const atd_tc *tc, double *k_m, double *tr0, double 
 {
     const atd_tc_params *p = &tc->p;
     /* The linear terms of the stall fluid equation cancel only for C_sh = 1 and zero inlet
-     * angles (notes section 4); elsewhere this closed form does not apply. */
+     * angles (docs/model-converter.md); elsewhere this closed form does not apply. */
     if (tc->b_p != 0.0 || tc->b_t != 0.0 || tc->b_s != 0.0 || p->shock_loss_coeff != 1.0) {
         return ATD_ERR_INVALID;
     }

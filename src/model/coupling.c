@@ -256,3 +256,26 @@ int atd_cpl_rules(const atd_tc *tc, atd_mech *m, double t, double *v, int comman
     (void)capacity_Nm;
     return 0;
 }
+
+void atd_cpl_outputs(const atd_tc *tc, const atd_mech *m, const double *v, const double *dv,
+                     const double *lambda, const atd_tc_fluid *fluid, double capacity_Nm,
+                     atd_cpl_out *out)
+{
+    double rho = tc->p.density_kg_m3;
+    out->clutch_Nm = atd_cpl_clutch_transmitted(m, lambda, capacity_Nm);
+    out->pump_Nm = fluid->tau_p_Nm + rho * tc->p.pump_design_const_m2 * dv[ATD_V_Q] +
+                   out->clutch_Nm;
+    out->turbine_Nm = -fluid->tau_t_Nm - rho * tc->p.turbine_design_const_m2 * dv[ATD_V_Q] +
+                      out->clutch_Nm;
+    out->speed_ratio = v[ATD_V_P] != 0.0 ? v[ATD_V_T] / v[ATD_V_P] : NAN;
+    out->torque_ratio = out->pump_Nm != 0.0 ? out->turbine_Nm / out->pump_Nm : NAN;
+}
+
+void atd_cpl_audit_finish(atd_energy_audit *audit)
+{
+    double sum = 0.0;
+    for (size_t i = 0; i < audit->n_terms; i++) {
+        sum += audit->terms[i].value_J;
+    }
+    audit->residual_J = audit->input_J - sum;
+}

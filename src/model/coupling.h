@@ -8,6 +8,7 @@
 #ifndef ATD_COUPLING_H
 #define ATD_COUPLING_H
 
+#include "atdrive/model.h"
 #include "model/mech.h"
 
 enum {
@@ -52,5 +53,22 @@ void atd_cpl_flags_from_roots(const atd_mech *m, const int *roots, atd_cpl_flags
 int atd_cpl_rules(const atd_tc *tc, atd_mech *m, double t, double *v, int commanded,
                   double capacity_Nm, double static_capacity_Nm, atd_cpl_flags *f,
                   atd_cpl_solve_fn solve, void *self, double *event_loss_J);
+
+/* Converter-assembly quantities of an output row (model.md section 8). */
+typedef struct atd_cpl_out {
+    double clutch_Nm;    /* lock-up clutch torque from pump to turbine */
+    double pump_Nm;      /* T_pump = tau_p + rho S_p dQ/dt + T_c */
+    double turbine_Nm;   /* T_turb = -tau_t - rho S_t dQ/dt + T_c */
+    double speed_ratio;  /* w_t/w_p (NAN at w_p = 0) */
+    double torque_ratio; /* T_turb/T_pump (NAN at T_pump = 0) */
+} atd_cpl_out;
+
+/* Output quantities from the physical coordinates v, their derivatives dv, the reactions and
+ * the fluid torques of the same evaluation. */
+void atd_cpl_outputs(const atd_tc *tc, const atd_mech *m, const double *v, const double *dv,
+                     const double *lambda, const atd_tc_fluid *fluid, double capacity_Nm,
+                     atd_cpl_out *out);
+/* Closes an energy audit whose terms are filled: residual = input - sum(terms). */
+void atd_cpl_audit_finish(atd_energy_audit *audit);
 
 #endif

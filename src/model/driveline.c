@@ -551,11 +551,7 @@ static int dl_audit(void *self, double t, const double *x, atd_energy_audit *a)
     a->terms[5] = (atd_audit_term){"road_loss_J", x[DX_E_ROAD]};
     a->terms[6] = (atd_audit_term){"brake_work_J", x[DX_E_BRAKE]};
     a->terms[7] = (atd_audit_term){"event_loss_J", d->event_loss_J};
-    double sum = 0.0;
-    for (size_t i = 0; i < a->n_terms; i++) {
-        sum += a->terms[i].value_J;
-    }
-    a->residual_J = a->input_J - sum;
+    atd_cpl_audit_finish(a);
     return 0;
 }
 
@@ -567,12 +563,8 @@ static int dl_outputs_fn(void *self, double t, const double *x, double *y)
     atd_mech_physical(&d->mech, x, v);
     dl_evaluate(d, t, v, x + DX_ENG, &e);
     double cap = capacity(d, t);
-    double tc_Nm = atd_cpl_clutch_transmitted(&d->mech, e.lambda, cap);
-    double rho = d->tc.p.density_kg_m3;
-    double t_pump = e.fl.tau_p_Nm + rho * d->tc.p.pump_design_const_m2 * e.dv[ATD_V_Q] + tc_Nm;
-    double t_turb = -e.fl.tau_t_Nm - rho * d->tc.p.turbine_design_const_m2 * e.dv[ATD_V_Q] + tc_Nm;
-    double sr = v[ATD_V_P] != 0.0 ? v[ATD_V_T] / v[ATD_V_P] : NAN;
-    double tr = t_pump != 0.0 ? t_turb / t_pump : NAN;
+    atd_cpl_out co;
+    atd_cpl_outputs(&d->tc, &d->mech, v, e.dv, e.lambda, &e.fl, cap, &co);
     double r = d->s.vehicle.tyre_radius_m;
     atd_energy_audit a;
     dl_audit(d, t, x, &a);
@@ -592,15 +584,15 @@ static int dl_outputs_fn(void *self, double t, const double *x, double *y)
     y[DY_WT] = v[ATD_V_T];
     y[DY_WS] = v[ATD_V_S];
     y[DY_Q] = v[ATD_V_Q];
-    y[DY_TP] = t_pump;
-    y[DY_TT] = t_turb;
-    y[DY_SR] = sr;
-    y[DY_TR] = tr;
-    y[DY_EFF] = sr * tr;
+    y[DY_TP] = co.pump_Nm;
+    y[DY_TT] = co.turbine_Nm;
+    y[DY_SR] = co.speed_ratio;
+    y[DY_TR] = co.torque_ratio;
+    y[DY_EFF] = co.speed_ratio * co.torque_ratio;
     y[DY_STATOR_HELD] = d->mech.active[ATD_CON_STATOR];
     y[DY_FLOW_MODE] = d->mech.active[ATD_CON_FLOW] ? 0.0 : (double)d->mech.flow;
     y[DY_LOCKUP] = (double)d->mech.lock;
-    y[DY_TC] = tc_Nm;
+    y[DY_TC] = co.clutch_Nm;
     y[DY_GEAR] = d->drive ? d->gear : 0;
     y[DY_SELECTOR] = d->drive;
     y[DY_TGB] = d->mech.active[ATD_CON_GEAR] ? e.lambda[ATD_CON_GEAR] : 0.0;
@@ -659,7 +651,8 @@ static int dl_initial_state(void *impl, double *x)
         }
         int rc = atd_engine_idle_steady(d->ctx, &d->eng, 0.0, x + DX_ENG, &d->em);
         if (rc != ATD_OK) {
-            return atd_ctx_prefix(d->ctx, "driveline: steady idle in neutral: ");
+            atd_ctx_prefix(d->ctx, "driveline: steady idle in neutral: ");
+            return rc;
         }
         d->drive = 0;
         x[ATD_V_P] = x[ATD_V_T] = w_idle;
@@ -680,7 +673,8 @@ static int dl_initial_state(void *impl, double *x)
         }
         rc = atd_engine_idle_steady(d->ctx, &d->eng, pt.pump_torque_Nm, x + DX_ENG, &d->em);
         if (rc != ATD_OK) {
-            return atd_ctx_prefix(d->ctx, "driveline: steady idle in Drive: ");
+            atd_ctx_prefix(d->ctx, "driveline: steady idle in Drive: ");
+            return rc;
         }
         x[ATD_V_P] = w_idle;
         x[ATD_V_Q] = pt.flow_m3_s;

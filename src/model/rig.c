@@ -292,11 +292,7 @@ static int rig_audit(void *self, double t, const double *x, atd_energy_audit *a)
     a->terms[2] = (atd_audit_term){"slip_loss_J", x[RX_E_SLIP]};
     a->terms[3] = (atd_audit_term){"dyno_work_J", x[RX_E_DYNO]};
     a->terms[4] = (atd_audit_term){"event_loss_J", r->event_loss_J};
-    double sum = 0.0;
-    for (size_t i = 0; i < a->n_terms; i++) {
-        sum += a->terms[i].value_J;
-    }
-    a->residual_J = a->input_J - sum;
+    atd_cpl_audit_finish(a);
     return 0;
 }
 
@@ -309,14 +305,10 @@ static int rig_outputs_fn(void *self, double t, const double *x, double *y)
     rig_forces(r, t, v, F, &fl);
     atd_mech_solve(&r->mech, F, dv, lambda);
     double cap = rig_capacity(r, t);
-    double tc_Nm = atd_cpl_clutch_transmitted(&r->mech, lambda, cap);
-    double rho = r->tc.p.density_kg_m3;
-    double t_pump = fl.tau_p_Nm + rho * r->tc.p.pump_design_const_m2 * dv[ATD_V_Q] + tc_Nm;
-    double t_turb = -fl.tau_t_Nm - rho * r->tc.p.turbine_design_const_m2 * dv[ATD_V_Q] + tc_Nm;
+    atd_cpl_out co;
+    atd_cpl_outputs(&r->tc, &r->mech, v, dv, lambda, &fl, cap, &co);
     double src = atd_profile_eval(&r->s.rig.pump_torque_Nm, t);
     double dyno = r->mech.active[ATD_CON_TURBINE] ? lambda[ATD_CON_TURBINE] : dyno_torque(r);
-    double sr = v[ATD_V_P] != 0.0 ? v[ATD_V_T] / v[ATD_V_P] : NAN;
-    double tr = t_pump != 0.0 ? t_turb / t_pump : NAN;
     double in_power = src * v[ATD_V_P];
     atd_energy_audit a;
     rig_audit(r, t, x, &a);
@@ -325,13 +317,13 @@ static int rig_outputs_fn(void *self, double t, const double *x, double *y)
     y[RY_WT] = v[ATD_V_T];
     y[RY_WS] = v[ATD_V_S];
     y[RY_Q] = v[ATD_V_Q];
-    y[RY_TP] = t_pump;
-    y[RY_TT] = t_turb;
+    y[RY_TP] = co.pump_Nm;
+    y[RY_TT] = co.turbine_Nm;
     y[RY_TS] = r->mech.active[ATD_CON_STATOR] ? lambda[ATD_CON_STATOR] : 0.0;
-    y[RY_TC] = tc_Nm;
-    y[RY_SR] = sr;
-    y[RY_TR] = tr;
-    y[RY_EFF] = sr * tr;
+    y[RY_TC] = co.clutch_Nm;
+    y[RY_SR] = co.speed_ratio;
+    y[RY_TR] = co.torque_ratio;
+    y[RY_EFF] = co.speed_ratio * co.torque_ratio;
     y[RY_SHAFT_EFF] = in_power != 0.0 ? -dyno * v[ATD_V_T] / in_power : NAN;
     y[RY_STATOR_HELD] = r->mech.active[ATD_CON_STATOR];
     y[RY_FLOW_MODE] = r->mech.active[ATD_CON_FLOW] ? 0.0 : (double)r->mech.flow;
