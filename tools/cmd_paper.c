@@ -648,6 +648,29 @@ static atd_plot_figure figure(const char *title, const atd_plot_panel *panels, s
     return f;
 }
 
+/* The paper's comparison figures: one panel, one column of two runs (solid, dashed), with the
+ * event markers. Does nothing when an earlier figure already failed (rc != ATD_OK). */
+typedef struct comparison {
+    const char *stem, *title, *panel_title, *ylabel, *column;
+    const run *a, *b;
+    const char *label_a, *label_b;
+} comparison;
+
+static int comparison_figure(paper *P, int rc, const comparison *c, const atd_plot_marker *mk,
+                             size_t nmk)
+{
+    if (rc != ATD_OK) {
+        return rc;
+    }
+    atd_plot_series s[2] = {series(c->a, c->column, c->label_a, 0, ATD_PLOT_SOLID),
+                            series(c->b, c->column, c->label_b, 1, ATD_PLOT_DASHED)};
+    atd_plot_panel p = time_panel(c->panel_title, c->ylabel, s, 2);
+    p.markers = mk;
+    p.n_markers = nmk;
+    atd_plot_figure f = figure(c->title, &p, 1);
+    return write_figure(P, c->stem, &f);
+}
+
 static int figures_rig(paper *P)
 {
     const run *L = &P->runs[RUN_RIG_LOCKUP], *O = &P->runs[RUN_RIG_OPEN];
@@ -662,14 +685,10 @@ static int figures_rig(paper *P)
     if (!isnan(P->rig.t_lock_s)) {
         mk[nmk++] = (atd_plot_marker){P->rig.t_lock_s, "locked"};
     }
-    atd_plot_series sr[2] = {series(L, "speed_ratio", "with lock-up clutch", 0, ATD_PLOT_SOLID),
-                             series(O, "speed_ratio", "without lock-up", 1, ATD_PLOT_DASHED)};
-    atd_plot_panel p4 = time_panel("Turbine/pump speed ratio on the dynamometer rig",
-                                   "speed ratio SR [-]", sr, 2);
-    p4.markers = mk;
-    p4.n_markers = nmk;
-    atd_plot_figure f4 = figure("Fig. 4: speed ratio (including lock-up clutch effects)", &p4, 1);
-    int rc = write_figure(P, "fig04_speed_ratio", &f4);
+    const comparison c4 = {"fig04_speed_ratio", "Fig. 4: speed ratio (including lock-up clutch effects)",
+                           "Turbine/pump speed ratio on the dynamometer rig", "speed ratio SR [-]",
+                           "speed_ratio", L, O, "with lock-up clutch", "without lock-up"};
+    int rc = comparison_figure(P, ATD_OK, &c4, mk, nmk);
     if (rc != ATD_OK) {
         return rc;
     }
@@ -715,38 +734,19 @@ static int figures_accel(paper *P)
                                 p7, 2);
     int rc = write_figure(P, "fig07_engine_speed_gear", &f7);
 
-    atd_plot_series s8[2] = {series(L, "speed_ratio", "with lock-up clutch", 0, ATD_PLOT_SOLID),
-                             series(O, "speed_ratio", "without lock-up", 1, ATD_PLOT_DASHED)};
-    atd_plot_panel p8 = time_panel("Turbine/pump speed ratio", "speed ratio SR [-]", s8, 2);
-    p8.markers = mk;
-    p8.n_markers = nmk;
-    atd_plot_figure f8 = figure("Fig. 8: lock-up clutch effect on speed ratio", &p8, 1);
-    if (rc == ATD_OK) {
-        rc = write_figure(P, "fig08_speed_ratio_lockup", &f8);
-    }
-
-    atd_plot_series s9[2] = {
-        series(L, "vehicle_speed_kmh", "with lock-up clutch", 0, ATD_PLOT_SOLID),
-        series(O, "vehicle_speed_kmh", "without lock-up", 1, ATD_PLOT_DASHED)};
-    atd_plot_panel p9 = time_panel("Forward velocity", "velocity v [km/h]", s9, 2);
-    p9.markers = mk;
-    p9.n_markers = nmk;
-    atd_plot_figure f9 = figure("Fig. 9: lock-up clutch effect on forward velocity", &p9, 1);
-    if (rc == ATD_OK) {
-        rc = write_figure(P, "fig09_velocity_lockup", &f9);
-    }
-
-    atd_plot_series s10[2] = {
-        series(L, "acceleration_m_s2", "with lock-up clutch", 0, ATD_PLOT_SOLID),
-        series(O, "acceleration_m_s2", "without lock-up", 1, ATD_PLOT_DASHED)};
-    atd_plot_panel p10 = time_panel("Forward acceleration dv/dt", "acceleration a [m/s²]", s10, 2);
-    p10.markers = mk;
-    p10.n_markers = nmk;
-    atd_plot_figure f10 = figure("Fig. 10: lock-up clutch effect on forward acceleration", &p10, 1);
-    if (rc == ATD_OK) {
-        rc = write_figure(P, "fig10_acceleration_lockup", &f10);
-    }
-    return rc;
+    const comparison c8 = {"fig08_speed_ratio_lockup", "Fig. 8: lock-up clutch effect on speed ratio",
+                           "Turbine/pump speed ratio", "speed ratio SR [-]", "speed_ratio", L, O,
+                           "with lock-up clutch", "without lock-up"};
+    const comparison c9 = {"fig09_velocity_lockup", "Fig. 9: lock-up clutch effect on forward velocity",
+                           "Forward velocity", "velocity v [km/h]", "vehicle_speed_kmh", L, O,
+                           "with lock-up clutch", "without lock-up"};
+    const comparison c10 = {"fig10_acceleration_lockup",
+                            "Fig. 10: lock-up clutch effect on forward acceleration",
+                            "Forward acceleration dv/dt", "acceleration a [m/s²]",
+                            "acceleration_m_s2", L, O, "with lock-up clutch", "without lock-up"};
+    rc = comparison_figure(P, rc, &c8, mk, nmk);
+    rc = comparison_figure(P, rc, &c9, mk, nmk);
+    return comparison_figure(P, rc, &c10, mk, nmk);
 }
 
 static int figures_braking(paper *P)
@@ -767,28 +767,15 @@ static int figures_braking(paper *P)
                                  "(engine braking run)", p11, 2);
     int rc = write_figure(P, "fig11_flow_speed_ratio", &f11);
 
-    atd_plot_series s12[2] = {
-        series(B, "engine_speed_rpm", "with engine braking (in gear)", 0, ATD_PLOT_SOLID),
-        series(N, "engine_speed_rpm", "without engine braking (neutral)", 1, ATD_PLOT_DASHED)};
-    atd_plot_panel p12 = time_panel("Engine speed", "engine speed n [rpm]", s12, 2);
-    p12.markers = mk;
-    p12.n_markers = nmk;
-    atd_plot_figure f12 = figure("Fig. 12: engine braking effect on engine speed", &p12, 1);
-    if (rc == ATD_OK) {
-        rc = write_figure(P, "fig12_engine_speed_braking", &f12);
-    }
-
-    atd_plot_series s13[2] = {
-        series(B, "vehicle_speed_kmh", "with engine braking (in gear)", 0, ATD_PLOT_SOLID),
-        series(N, "vehicle_speed_kmh", "without engine braking (neutral)", 1, ATD_PLOT_DASHED)};
-    atd_plot_panel p13 = time_panel("Forward velocity", "velocity v [km/h]", s13, 2);
-    p13.markers = mk;
-    p13.n_markers = nmk;
-    atd_plot_figure f13 = figure("Fig. 13: engine braking effect on forward velocity", &p13, 1);
-    if (rc == ATD_OK) {
-        rc = write_figure(P, "fig13_velocity_braking", &f13);
-    }
-    return rc;
+    const comparison c12 = {"fig12_engine_speed_braking", "Fig. 12: engine braking effect on engine speed",
+                            "Engine speed", "engine speed n [rpm]", "engine_speed_rpm", B, N,
+                            "with engine braking (in gear)", "without engine braking (neutral)"};
+    const comparison c13 = {"fig13_velocity_braking",
+                            "Fig. 13: engine braking effect on forward velocity", "Forward velocity",
+                            "velocity v [km/h]", "vehicle_speed_kmh", B, N,
+                            "with engine braking (in gear)", "without engine braking (neutral)"};
+    rc = comparison_figure(P, rc, &c12, mk, nmk);
+    return comparison_figure(P, rc, &c13, mk, nmk);
 }
 
 /* TR, efficiency and K against SR, split into forward-flow and reverse-flow curves; the
