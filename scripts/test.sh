@@ -8,10 +8,16 @@
 #      scenario under the sanitizers.
 # Build directories: build-test and build-test-asan (override the first with
 # ATD_TEST_BUILD_DIR; the second is its name plus -asan). ATD_TEST_SANITIZE=0 skips step 2.
-# The CI (.ci/run) runs this, then scripts/fuzz.sh and scripts/static-analysis.sh.
+# It first installs the packages the build and the tests need (scripts/install-deps.sh test;
+# apt-get skips what is there already), so it runs on a fresh machine by itself; set
+# ATD_SKIP_DEPS=1 to skip that step. The CI (.ci/run) runs this, then scripts/fuzz.sh and
+# scripts/static-analysis.sh.
 set -eu
 here=$(cd "$(dirname "$0")/.." && pwd)
 cd "$here"
+if [ "${ATD_SKIP_DEPS:-0}" != 1 ]; then
+    sh scripts/install-deps.sh test
+fi
 dir=${ATD_TEST_BUILD_DIR:-build-test}
 jobs=$(nproc)
 cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DATD_WERROR=ON \
