@@ -69,6 +69,14 @@ check "head -1 '$work/run/fig04_rig_lockup.csv' | grep -q '^time_s,pump_speed_ra
 check "[ \$(wc -l < '$work/run/fig04_rig_lockup.csv') -gt 5001 ]" "rig CSV rows"
 check "[ \$(ls '$work/run' | wc -l) -eq 1 ]" "stray files in the output directory"
 
+# Every output column of both assembly kinds is documented in docs/file-formats.md.
+"$cli" run "$src/scenarios/fig07_accel_lockup.cfg" --out "$work/run_dl" --quiet >/dev/null 2>&1
+for csv in "$work/run/fig04_rig_lockup.csv" "$work/run_dl/fig07_accel_lockup.csv"; do
+    for col in $(head -1 "$csv" | tr ',' ' '); do
+        if grep -qF "| \`$col\` |" "$src/docs/file-formats.md"; then ok; else bad "column $col not documented"; fi
+    done
+done
+
 # check accepts every shipped file.
 for f in "$src"/scenarios/*.cfg "$src"/params/*.cfg; do
     expect 0 ': ok: ' "$cli" check "$f"
