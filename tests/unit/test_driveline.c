@@ -123,6 +123,19 @@ static void test_engine_braking(atd_ctx *ctx)
     }
     check_energy("fig11_engine_braking", &re);
     check_energy("fig11_neutral_coast", &rn);
+    /* Every loss only grows, in drive and in coast: a gearbox efficiency applied the wrong
+     * way round while the wheels drive the turbine would make gearbox_loss_J fall. */
+    static const char *const losses[] = {"fluid_loss_J", "gearbox_loss_J", "road_loss_J",
+                                         "slip_loss_J"};
+    for (size_t k = 0; k < sizeof losses / sizeof losses[0]; k++) {
+        int monotonic = 1;
+        for (size_t i = 1; i < eb.n; i++) {
+            monotonic &= rows_at(&eb, i, losses[k]) >= rows_at(&eb, i - 1, losses[k]) - 1e-9;
+        }
+        ATD_CHECK(monotonic);
+    }
+    ATD_CHECK(rows_at(&eb, eb.n - 1, "gearbox_loss_J") >
+              rows_at(&eb, rows_at_time(&eb, 24.5), "gearbox_loss_J") + 100.0);
     /* Fig. 11: after the throttle closes the flow turns negative and SR exceeds 1. */
     double q_min = INFINITY, sr_max = 0.0;
     size_t rev = 0;
