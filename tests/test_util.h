@@ -5,6 +5,7 @@
 
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 
 static int atd_test_passed_;
 static int atd_test_failed_;
@@ -50,5 +51,24 @@ static int atd_test_failed_;
         printf("%d passed, %d failed\n", atd_test_passed_, atd_test_failed_);  \
         return (atd_test_failed_ == 0 && atd_test_passed_ > 0) ? 0 : 1;         \
     } while (0)
+
+/* The whole file as a NUL-terminated string (malloc'd), or NULL. */
+static inline char *atd_test_read_text(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (f == NULL) {
+        return NULL;
+    }
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *buf = n >= 0 ? malloc((size_t)n + 1) : NULL;
+    if (buf != NULL) {
+        size_t got = fread(buf, 1, (size_t)n, f);
+        buf[got] = '\0';
+    }
+    fclose(f);
+    return buf;
+}
 
 #endif

@@ -7,27 +7,9 @@
 #include "atdrive/atdrive.h"
 #include "test_util.h"
 
-static char *read_all(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    if (f == NULL) {
-        return NULL;
-    }
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *buf = n >= 0 ? malloc((size_t)n + 1) : NULL;
-    if (buf != NULL) {
-        size_t got = fread(buf, 1, (size_t)n, f);
-        buf[got] = '\0';
-    }
-    fclose(f);
-    return buf;
-}
-
 int main(void)
 {
-    char *doc = read_all(ATD_SOURCE_DIR "/docs/file-formats.md");
+    char *doc = atd_test_read_text(ATD_SOURCE_DIR "/docs/file-formats.md");
     ATD_CHECK(doc != NULL);
     if (doc == NULL) {
         ATD_TEST_END();

@@ -70,24 +70,6 @@ static long file_size(const char *path)
     return stat(path, &st) == 0 ? (long)st.st_size : -1;
 }
 
-static char *read_text(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    if (f == NULL) {
-        return NULL;
-    }
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *buf = n >= 0 ? malloc((size_t)n + 1) : NULL;
-    if (buf != NULL) {
-        size_t got = fread(buf, 1, (size_t)n, f);
-        buf[got] = '\0';
-    }
-    fclose(f);
-    return buf;
-}
-
 /* Files whose name starts with `stem` and contains ".partial-" (left-over temporaries). */
 static int partial_files(const char *dir)
 {
@@ -254,7 +236,7 @@ static void test_plot_module(void)
     plgstrm(&after);
     ATD_CHECK(before == after);
     check_figure_png(png, 960, 640);
-    char *text = read_text(svg);
+    char *text = atd_test_read_text(svg);
     ATD_CHECK(text != NULL && strstr(text, "<svg") != NULL);
     free(text);
 
@@ -489,7 +471,7 @@ static void test_html_module(void)
     atd_html_image(h, "unit.png", "alt \"text\"", 320);
     atd_html_link(h, "unit.svg", "svg");
     ATD_CHECK_STATUS(atd_html_commit(h), ATD_OK);
-    char *text = read_text(page);
+    char *text = atd_test_read_text(page);
     ATD_CHECK(text != NULL);
     if (text != NULL) {
         ATD_CHECK(strstr(text, "<title>a &lt;title&gt; &amp; more</title>") != NULL);
@@ -506,7 +488,7 @@ static void test_html_module(void)
     atd_html_image(h, "missing.png", "", 0);
     ATD_CHECK_STATUS(atd_html_commit(h), ATD_ERR_IO);
     ATD_CHECK(strstr(atd_ctx_message(ctx), "missing.png") != NULL);
-    text = read_text(page);
+    text = atd_test_read_text(page);
     ATD_CHECK(text != NULL && strstr(text, "a &lt;title&gt;") != NULL);
     free(text);
     h = atd_html_open(ctx, page, "escape", NULL);
@@ -566,7 +548,7 @@ static void test_paper_cli(const char *out)
     sfmt(args, sizeof args, "paper --out '%s'", out);
     int rc = run_cli(args, log);
     ATD_CHECK(rc == 0);
-    char *text = read_text(log);
+    char *text = atd_test_read_text(log);
     ATD_CHECK(text != NULL);
     if (rc != 0 && text != NULL) {
         fprintf(stderr, "atdrive paper output:\n%s\n", text);
@@ -591,12 +573,12 @@ static void test_paper_cli(const char *out)
             check_figure_png(path, 960, 640);
         }
         sfmt(path, sizeof path, "%s/%s.svg", out, figure_names[k]);
-        char *svg = read_text(path);
+        char *svg = atd_test_read_text(path);
         ATD_CHECK(svg != NULL && strstr(svg, "<svg") != NULL);
         free(svg);
     }
     sfmt(path, sizeof path, "%s/report.html", out);
-    char *html = read_text(path);
+    char *html = atd_test_read_text(path);
     ATD_CHECK(html != NULL);
     if (html != NULL) {
         check_report_refs(out, html);
@@ -636,7 +618,7 @@ static void test_paper_failure(void)
     sfmt(args, sizeof args, "paper --out '%s' --scenarios '%s'", out, empty);
     ATD_CHECK(run_cli(args, log) == 1);
     ATD_CHECK(!file_exists(report));
-    char *text = read_text(log);
+    char *text = atd_test_read_text(log);
     ATD_CHECK(text != NULL && strstr(text, "fig04_rig_lockup.cfg") != NULL &&
               strstr(text, "no report") != NULL);
     free(text);
@@ -658,7 +640,7 @@ typedef struct csv_table {
 static int csv_load(const char *path, csv_table *t)
 {
     memset(t, 0, sizeof *t);
-    char *text = read_text(path);
+    char *text = atd_test_read_text(path);
     if (text == NULL) {
         return -1;
     }
@@ -808,7 +790,7 @@ static void test_mat_cli(void)
         ATD_CHECK(!file_exists(csv));
     }
     sfmt(mat, sizeof mat, "%s/report.html", paper);
-    char *html = read_text(mat);
+    char *html = atd_test_read_text(mat);
     ATD_CHECK(html != NULL && strstr(html, "fig04_rig_lockup.mat") != NULL);
     if (html != NULL) {
         check_report_refs(paper, html);
@@ -881,7 +863,7 @@ static void test_report_in_chromium(const char *out)
     unsigned char *rgb = png_rgb(shot, &w, &h);
     ATD_CHECK(rgb != NULL);
     if (rgb == NULL) {
-        char *text = read_text(log);
+        char *text = atd_test_read_text(log);
         fprintf(stderr, "no screenshot; chromium said:\n%s\n", text ? text : "(nothing)");
         free(text);
         return;
