@@ -86,6 +86,13 @@ static void test_acceleration(atd_ctx *ctx)
         }
     }
     ATD_CHECK(locked > 100);
+    /* The slipping clutch dissipates (T_c has the sign of the slip) and never exceeds its
+     * ramped capacity. */
+    for (size_t i = 1; i < lk.n; i++) {
+        ATD_CHECK(rows_at(&lk, i, "slip_loss_J") >= rows_at(&lk, i - 1, "slip_loss_J") - 1e-9);
+        ATD_CHECK(fabs(rows_at(&lk, i, "lockup_torque_Nm")) <= 327.888 * (1.0 + 1e-9));
+    }
+    ATD_CHECK(rows_at(&lk, lk.n - 1, "slip_loss_J") > 100.0);
     for (size_t i = 0; i < op.n; i++) {
         ATD_CHECK(rows_at(&op, i, "lockup_state") == 0.0);
     }
