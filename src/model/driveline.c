@@ -748,11 +748,14 @@ int atd_driveline_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a)
     double wheel_inertia = vp->mass_kg * vp->tyre_radius_m * vp->tyre_radius_m +
                            vp->wheel_inertia_kg_m2;
     atd_mech_init(&d->mech, &d->tc, s->engine.crank_inertia_kg_m2, 5, wheel_inertia);
-    /* Nominal magnitudes for the absolute tolerances. */
+    /* Nominal magnitudes for the absolute tolerances (atol times these; model.md section 8).
+     * The flow's is the size of the part-load and reverse flows (0.005-0.025 m^3/s in the
+     * paper's coasting runs), not of the full-load flow; the energies' makes each term of the
+     * energy balance accurate to about 1e-3 J. */
     const double nominal[DL_NX] = {
-        100.0, 100.0, 100.0, 0.05, 50.0, 100.0,   /* speeds, flow, wheel, distance */
+        100.0, 100.0, 100.0, 0.01, 50.0, 100.0,   /* speeds, flow, wheel, distance */
         5.0e4, 1.0e-4, 1.0e-3, 1.0, 1.0e-2,       /* engine: p_m, film, lag, u_i, fuel */
-        1.0e5, 1.0e5, 1.0e5, 1.0e5, 1.0e5, 1.0e5  /* energies */
+        1.0e3, 1.0e3, 1.0e3, 1.0e3, 1.0e3, 1.0e3  /* energies */
     };
     memcpy(d->x_nominal, nominal, sizeof nominal);
     a->impl = d;

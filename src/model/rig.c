@@ -450,9 +450,10 @@ int atd_rig_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a)
         return rc;
     }
     atd_mech_init(&r->mech, &r->tc, 0.0, 4, 0.0);
-    /* Nominal magnitudes for the absolute tolerances: speeds ~100 rad/s, flow ~0.05 m^3/s,
-     * energies ~1e4 J. */
-    const double nominal[RIG_NX] = {100.0, 100.0, 100.0, 0.05, 1.0e4, 1.0e4, 1.0e4, 1.0e4};
+    /* Nominal magnitudes for the absolute tolerances (atol times these; model.md section 8):
+     * speeds 100 rad/s; flow 0.01 m^3/s, the size of the part-load and reverse flows; energies
+     * 1e3 J, so that the energy balance closes to about 1e-3 J per term. */
+    const double nominal[RIG_NX] = {100.0, 100.0, 100.0, 0.01, 1.0e3, 1.0e3, 1.0e3, 1.0e3};
     memcpy(r->x_nominal, nominal, sizeof nominal);
     a->impl = r;
     a->destroy = rig_destroy;

@@ -71,6 +71,7 @@
 #include "atdrive/solver.h"
 #include "atdrive/status.h"
 #include "solver/cvode_vector.h"
+#include "solver/root_locate.h"
 
 /* Two times belong to one instant when they differ by at most this fraction of
  * max(1 s, |t|). It is far above CVODE's root-location round-off (about 100 units of
@@ -100,6 +101,17 @@ typedef struct atd_cv_run {
     double *y;  /* ny outputs */
     int *roots; /* ng root flags */
     double *g;  /* ng indicator values */
+
+    /* State events with the tuned kernels: the driver checks the indicators after each step
+     * and locates crossings itself (root_locate.c on CVODE's interpolant); with the stock
+     * kernels CVODE's own root finding does. */
+    int own_roots;
+    atd_root_search rs;
+    int *sref;         /* ng reference signs */
+    double *glo, *ghi; /* ng each: indicators at t_lo (the last accepted point), at the step end */
+    double *gi;        /* ng: at a trial time */
+    double *gbuf;      /* the block glo, ghi and gi point into */
+    double t_lo;
 
     /* Output times: t_out = t0 + k*dt, the last one exactly t_end. */
     double t0, t_end, dt, t_out;
@@ -262,8 +274,10 @@ static int fail_cvode(atd_cv_run *r, const char *function, int flag, double t)
  *
  * (A_KC and the off-diagonal part of A_CC vanish because the columns of C are identity
  * columns). Only the coupled block A_KK is formed and factored, by LU with partial pivoting:
- * 7 x 7 instead of 17 x 17 for the driveline in gear. The split is exact; the solution equals
- * the dense LU's up to round-off.
+ * 7 x 7 instead of 17 x 17 for the driveline in gear. A_KR and [A_CR A_CK] are mostly zero
+ * (an energy accumulator depends on two or three states), so they are kept as lists of their
+ * non-zero entries, found with the partition. The split is exact; the solution equals the
+ * dense LU's up to round-off.
  *
  * The solver keeps J itself: CVODE calls cv_linsys (CVodeSetLinSysFn) instead of forming
  * the dense A, which saves copying and scaling the whole matrix at every setup. cv_linsys
@@ -282,11 +296,18 @@ typedef struct atd_sls {
     double *lu;                  /* nk x nk LU factors of A_KK, row-major; the diagonal
                                     holds the reciprocals of U's pivots */
     sunindextype *piv;           /* row interchanges of the LU */
-    double *a_kr;                /* nk x nr block A_KR, row-major */
-    double *a_c;                 /* nc x (nr + nk) block [A_CR A_CK], row-major */
-    double *work;                /* nr + nk: x_R, then the right-hand side and solution of
-                                    the coupled block */
-    double *work_c;              /* nc: x_C before it is scattered */
+    double *inv;                 /* inverse of A_KK, row-major, formed from the LU: nk rows
+                                    of stride SLS_WIDTH (nk <= SLS_WIDTH) or nk */
+    /* The non-zero entries of A_KR (rows 0..nk-1) and [A_CR A_CK] (rows nk..nk+nc-1), row
+     * by row: row p has the entries sp_start[p] .. sp_start[p+1]-1, entry e the column
+     * sp_col[e] of z = [x_R, x_K], the value sp_val[e] = -gamma J[sp_j[e]]. */
+    sunindextype *sp_start;
+    sunindextype *sp_col;
+    sunindextype *sp_j;
+    double *sp_val;
+    double *work;                /* nr + nk: z = [x_R, x_K] */
+    double *work_c;              /* max(n, SLS_WIDTH): the coupled block's right-hand side,
+                                    then x_C before it is scattered */
     sunindextype last_flag;      /* 0, or the 1-based column of a zero pivot */
 } atd_sls;
 
@@ -333,6 +354,81 @@ static void sls_partition(atd_sls *b)
             b->k_idx[b->nk++] = i;
         }
     }
+    /* z = [x_R, x_K]: the unknown of each position. */
+    sunindextype *z_idx = b->piv; /* scratch until the next factorisation */
+    sunindextype nz = b->nr + b->nk, e = 0;
+    for (sunindextype q = 0; q < b->nr; q++) {
+        z_idx[q] = b->r_idx[q];
+    }
+    for (sunindextype q = 0; q < b->nk; q++) {
+        z_idx[b->nr + q] = b->k_idx[q];
+    }
+    for (sunindextype p = 0; p < b->nk + b->nc; p++) {
+        b->sp_start[p] = e;
+        sunindextype row = p < b->nk ? b->k_idx[p] : b->c_idx[p - b->nk];
+        sunindextype cols = p < b->nk ? b->nr : nz; /* K rows: the R columns only */
+        for (sunindextype q = 0; q < cols; q++) {
+            if (J[row * n + z_idx[q]] != 0.0) {
+                b->sp_col[e] = q;
+                b->sp_j[e++] = row * n + z_idx[q];
+            }
+        }
+    }
+    b->sp_start[b->nk + b->nc] = e;
+}
+
+/* Row stride of the inverse when the coupled block has at most this many unknowns (the
+ * driveline's has 7): its rows are then padded with zeros to a width the compiler unrolls
+ * and vectorises. */
+#define SLS_WIDTH 8
+
+/* x[r*ld + 0..ld-1] -= f * y[0..ld-1]. */
+static inline void sls_row_axpy(double *restrict x, const double *restrict y, double f,
+                                sunindextype ld)
+{
+    for (sunindextype j = 0; j < ld; j++) {
+        x[j] -= f * y[j];
+    }
+}
+
+/* The inverse of the nk x nk matrix whose LU factors (stride nk, reciprocal pivots on the
+ * diagonal) and row interchanges are a and piv, into x (nk rows of stride ld >= nk, the
+ * columns beyond nk zero): row operations on all columns at once, P, then L, then U applied
+ * to the identity. A solve is then one matrix-vector product, whose rows are independent,
+ * instead of two triangular solves, each row of which waits for the previous one (there
+ * are about 6 solves per setup). Inlined with a constant ld, the row operations run at full
+ * vector width. */
+static inline void sls_invert(const double *a, const sunindextype *piv, sunindextype nk,
+                              sunindextype ld, double *x)
+{
+    for (sunindextype i = 0; i < nk * ld; i++) {
+        x[i] = 0.0;
+    }
+    for (sunindextype i = 0; i < nk; i++) {
+        x[i * ld + i] = 1.0;
+    }
+    for (sunindextype c = 0; c < nk; c++) {
+        sunindextype p = piv[c];
+        for (sunindextype j = 0; p != c && j < ld; j++) {
+            double t = x[c * ld + j];
+            x[c * ld + j] = x[p * ld + j];
+            x[p * ld + j] = t;
+        }
+    }
+    for (sunindextype r = 1; r < nk; r++) {
+        for (sunindextype c = 0; c < r; c++) {
+            sls_row_axpy(x + r * ld, x + c * ld, a[r * nk + c], ld);
+        }
+    }
+    for (sunindextype r = nk - 1; r >= 0; r--) {
+        for (sunindextype c = r + 1; c < nk; c++) {
+            sls_row_axpy(x + r * ld, x + c * ld, a[r * nk + c], ld);
+        }
+        double d = a[r * nk + r];
+        for (sunindextype j = 0; j < ld; j++) {
+            x[r * ld + j] *= d;
+        }
+    }
 }
 
 /* Forms the blocks of I - gamma J and factors A_KK. A is CVODE's matrix, unused. */
@@ -340,7 +436,7 @@ static int sls_setup(SUNLinearSolver S, SUNMatrix A)
 {
     atd_sls *b = S->content;
     (void)A;
-    sunindextype n = b->n, nr = b->nr, nk = b->nk, nc = b->nc;
+    sunindextype n = b->n, nk = b->nk, nc = b->nc;
     const double *J = b->jac;
     double g = b->gamma;
     for (sunindextype p = 0; p < nk; p++) {
@@ -348,18 +444,9 @@ static int sls_setup(SUNLinearSolver S, SUNMatrix A)
         for (sunindextype q = 0; q < nk; q++) {
             b->lu[p * nk + q] = (p == q ? 1.0 : 0.0) - g * row[b->k_idx[q]];
         }
-        for (sunindextype q = 0; q < nr; q++) {
-            b->a_kr[p * nr + q] = -g * row[b->r_idx[q]];
-        }
     }
-    for (sunindextype p = 0; p < nc; p++) {
-        const double *row = J + b->c_idx[p] * n;
-        for (sunindextype q = 0; q < nr; q++) {
-            b->a_c[p * (nr + nk) + q] = -g * row[b->r_idx[q]];
-        }
-        for (sunindextype q = 0; q < nk; q++) {
-            b->a_c[p * (nr + nk) + nr + q] = -g * row[b->k_idx[q]];
-        }
+    for (sunindextype e = 0; e < b->sp_start[nk + nc]; e++) {
+        b->sp_val[e] = -g * J[b->sp_j[e]];
     }
     /* LU with partial pivoting of the coupled block, in place. */
     double *a = b->lu;
@@ -394,8 +481,27 @@ static int sls_setup(SUNLinearSolver S, SUNMatrix A)
         /* Solves then multiply instead of dividing. */
         a[c * nk + c] = inv;
     }
+    if (nk <= SLS_WIDTH) {
+        sls_invert(a, b->piv, nk, SLS_WIDTH, b->inv);
+    } else {
+        sls_invert(a, b->piv, nk, nk, b->inv);
+    }
     b->last_flag = 0;
     return SUNLS_SUCCESS;
+}
+
+/* w = x s for x of nk rows of stride ld (see sls_invert). */
+static inline void sls_matvec(const double *x, const double *s, sunindextype nk,
+                              sunindextype ld, double *w)
+{
+    for (sunindextype p = 0; p < nk; p++) {
+        const double *row = x + p * ld;
+        double sum = 0.0;
+        for (sunindextype q = 0; q < ld; q++) {
+            sum += row[q] * s[q];
+        }
+        w[p] = sum;
+    }
 }
 
 static int sls_solve(SUNLinearSolver S, SUNMatrix A, N_Vector xv, N_Vector bv, sunrealtype tol)
@@ -405,54 +511,37 @@ static int sls_solve(SUNLinearSolver S, SUNMatrix A, N_Vector xv, N_Vector bv, s
     (void)tol;
     double *x = N_VGetArrayPointer(xv);
     const double *rhs = N_VGetArrayPointer(bv);
-    sunindextype nr = b->nr, nk = b->nk, nc = b->nc, nz = nr + nk;
-    /* z = [x_R, x_K], contiguous, so that the loops below are plain dot products (the index
-     * lists are used only to gather b and to scatter x). x and b may be the same vector:
-     * every entry of b is read before x is written. */
-    double *z = b->work, *w = b->work + nr;
-    const double *a = b->lu;
+    sunindextype nr = b->nr, nk = b->nk, nc = b->nc;
+    const sunindextype *start = b->sp_start, *col = b->sp_col;
+    const double *val = b->sp_val;
+    /* z = [x_R, x_K], contiguous (the index lists are used only to gather b and to scatter
+     * x). x and b may be the same vector: every entry of b is read before x is written. */
+    double *z = b->work, *w = b->work + nr, *s_k = b->work_c;
+    const double *a = b->inv;
     for (sunindextype q = 0; q < nr; q++) {
         z[q] = rhs[b->r_idx[q]];
     }
-    /* Coupled block: w = b_K - A_KR x_R, then the permuted triangular solves. */
+    /* Coupled block: w = A_KK^-1 (b_K - A_KR x_R). */
     for (sunindextype p = 0; p < nk; p++) {
-        const double *row = b->a_kr + p * nr;
         double s = rhs[b->k_idx[p]];
-        for (sunindextype q = 0; q < nr; q++) {
-            s -= row[q] * z[q];
+        for (sunindextype e = start[p]; e < start[p + 1]; e++) {
+            s -= val[e] * z[col[e]];
         }
-        w[p] = s;
+        s_k[p] = s;
     }
-    for (sunindextype c = 0; c < nk; c++) {
-        sunindextype p = b->piv[c];
-        if (p != c) {
-            double t = w[c];
-            w[c] = w[p];
-            w[p] = t;
+    if (nk <= SLS_WIDTH) {
+        for (sunindextype q = nk; q < SLS_WIDTH; q++) {
+            s_k[q] = 0.0; /* the padding columns of the inverse are zero */
         }
-    }
-    for (sunindextype r = 1; r < nk; r++) {
-        const double *row = a + r * nk;
-        double s = w[r];
-        for (sunindextype j = 0; j < r; j++) {
-            s -= row[j] * w[j];
-        }
-        w[r] = s;
-    }
-    for (sunindextype r = nk - 1; r >= 0; r--) {
-        const double *row = a + r * nk;
-        double s = w[r];
-        for (sunindextype j = r + 1; j < nk; j++) {
-            s -= row[j] * w[j];
-        }
-        w[r] = s * row[r];
+        sls_matvec(a, s_k, nk, SLS_WIDTH, w);
+    } else {
+        sls_matvec(a, s_k, nk, nk, w);
     }
     /* The C unknowns: x_C = b_C - [A_CR A_CK] z. */
     for (sunindextype p = 0; p < nc; p++) {
-        const double *row = b->a_c + p * nz;
         double s = rhs[b->c_idx[p]];
-        for (sunindextype q = 0; q < nz; q++) {
-            s -= row[q] * z[q];
+        for (sunindextype e = start[nk + p]; e < start[nk + p + 1]; e++) {
+            s -= val[e] * z[col[e]];
         }
         b->work_c[p] = s;
     }
@@ -498,10 +587,12 @@ static SUNLinearSolver sls_create(sunindextype n, SUNContext sunctx)
         return NULL;
     }
     b->n = n;
-    /* One block of indices (R, K, C, pivots) and one of reals (J, LU, A_KR, [A_CR A_CK],
-     * the two work vectors); each block of the partition has at most n rows and n columns. */
-    b->r_idx = malloc(4 * un * sizeof *b->r_idx);
-    b->jac = calloc(4 * un * un + 2 * un, sizeof *b->jac);
+    /* One block of indices (R, K, C, pivots, the row starts and the columns and J positions
+     * of the sparse entries) and one of reals (J, LU, the sparse values, the two work
+     * vectors); each block of the partition has at most n rows and n columns. */
+    b->r_idx = malloc((5 * un + 1 + 2 * un * un) * sizeof *b->r_idx);
+    size_t ld = un > SLS_WIDTH ? un : SLS_WIDTH;
+    b->jac = calloc(3 * un * un + un * ld + un + ld, sizeof *b->jac);
     SUNLinearSolver S = SUNLinSolNewEmpty(sunctx);
     if (b->r_idx == NULL || b->jac == NULL || S == NULL) {
         sls_free_content(b);
@@ -513,10 +604,13 @@ static SUNLinearSolver sls_create(sunindextype n, SUNContext sunctx)
     b->k_idx = b->r_idx + un;
     b->c_idx = b->r_idx + 2 * un;
     b->piv = b->r_idx + 3 * un;
+    b->sp_start = b->r_idx + 4 * un;
+    b->sp_col = b->sp_start + un + 1;
+    b->sp_j = b->sp_col + un * un;
     b->lu = b->jac + un * un;
-    b->a_kr = b->jac + 2 * un * un;
-    b->a_c = b->jac + 3 * un * un;
-    b->work = b->jac + 4 * un * un;
+    b->sp_val = b->jac + 2 * un * un;
+    b->inv = b->jac + 3 * un * un;
+    b->work = b->inv + un * ld;
     b->work_c = b->work + un;
     S->content = b;
     S->ops->gettype = sls_gettype;
@@ -715,6 +809,96 @@ static int emit(atd_cv_run *r, double t, const double *x, atd_row_kind kind)
     return ATD_OK;
 }
 
+/* ---- state events located by the driver (tuned kernels) ---------------------------------
+ *
+ * CVODE's root finding checks the indicators after every step in its own code; the driver
+ * does the same check instead and locates a crossing with root_locate.c on CVODE's
+ * interpolating polynomial (CVodeGetDky), with CVODE's rules: an indicator that is exactly
+ * zero at a restart has no sign until it moves away from zero (no event), one that reaches
+ * exactly zero from a known sign has crossed, the bracket closes to 100 units of round-off of
+ * |t| + |h|, and its right end is the event time. The indicators are evaluated as often as
+ * CVODE evaluates them (once per step, a few times per event), but the bookkeeping between
+ * the evaluations runs in the library instead of SUNDIALS. */
+
+/* The indicators at (t, x) into g; a failure or a non-finite value fails the run. */
+static int indicators_at(atd_cv_run *r, double t, const double *x, double *g)
+{
+    const atd_model *m = r->model;
+    r->stats.root_evals++;
+    int rc = m->ops->event_indicators(m->self, t, x, g);
+    if (rc != 0) {
+        return fail(r, ATD_ERR_MODEL, 1, t, "model event_indicators returned %d", rc);
+    }
+    for (size_t i = 0; i < m->ng; i++) {
+        if (!isfinite(g[i])) {
+            return fail(r, ATD_ERR_MODEL, 1, t,
+                        "model event_indicators gave a non-finite value for g[%zu]", i);
+        }
+    }
+    return ATD_OK;
+}
+
+/* A (re)start at t on r->xv: fresh reference signs. */
+static int roots_restart(atd_cv_run *r, double t)
+{
+    if (!r->own_roots) {
+        return ATD_OK;
+    }
+    int status = indicators_at(r, t, N_VGetArrayPointer(r->xv), r->glo);
+    if (status == ATD_OK) {
+        atd_root_reset(&r->rs, r->glo);
+        r->t_lo = t;
+    }
+    return status;
+}
+
+/* The indicators at t inside the last step, from CVODE's polynomial (atd_root_eval_fn); the
+ * state there is left in r->xs. */
+static int indicators_inside(void *user, double t, double *g)
+{
+    atd_cv_run *r = user;
+    int flag = CVodeGetDky(r->mem, t, 0, r->xs);
+    if (flag != CV_SUCCESS) {
+        return fail_cvode(r, "CVodeGetDky", flag, t);
+    }
+    return indicators_at(r, t, N_VGetArrayPointer(r->xs), g);
+}
+
+/* After the step to tret (state in r->xv): *found = 1 when an indicator crossed since t_lo,
+ * with *troot the crossing and r->roots the directions (r->xv is not moved); otherwise the
+ * step end becomes the last accepted point. */
+static int roots_check(atd_cv_run *r, double tret, int *found, double *troot)
+{
+    *found = 0;
+    *troot = tret;
+    if (!r->own_roots) {
+        return ATD_OK;
+    }
+    int status = indicators_at(r, tret, N_VGetArrayPointer(r->xv), r->ghi);
+    if (status != ATD_OK) {
+        return status;
+    }
+    if (!atd_root_crossed(&r->rs, r->ghi)) {
+        atd_root_adopt(&r->rs, r->ghi);
+        double *g = r->glo;
+        r->glo = r->ghi;
+        r->ghi = g;
+        r->t_lo = tret;
+        return ATD_OK;
+    }
+    double h = 0.0;
+    int flag = CVodeGetLastStep(r->mem, &h);
+    if (flag != CV_SUCCESS) {
+        return fail_cvode(r, "CVodeGetLastStep", flag, tret);
+    }
+    double tol = 100.0 * DBL_EPSILON * (fabs(tret) + fabs(h));
+    int at_last = 0;
+    status = atd_root_locate(&r->rs, r->t_lo, tret, tol, r->glo, r->ghi, r->gi,
+                             indicators_inside, r, troot, r->roots, &at_last);
+    *found = status == ATD_OK;
+    return status;
+}
+
 /* Adds CVODE's counters of the current segment to the run's statistics. The linear
  * solver's counters are only reset by the first CVode call after a (re)initialisation;
  * a segment without RHS evaluations has not been started and contributes nothing. */
@@ -759,7 +943,7 @@ static int reinit(atd_cv_run *r, double t)
         return fail_cvode(r, "CVodeReInit", flag, t);
     }
     r->stats.reinits++;
-    return ATD_OK;
+    return roots_restart(r, t);
 }
 
 static int check_state_finite(atd_cv_run *r, double t, const char *after)
@@ -897,12 +1081,20 @@ static int sample_step(atd_cv_run *r, double tret, double *t, int *restarted)
 {
     *restarted = 0;
     double *xs = N_VGetArrayPointer(r->xs);
+    if (r->row == NULL) {
+        /* Nobody reads the samples, and nothing runs between them that could change the
+         * model: its next time event, asked before the step, is still the same (the first
+         * one strictly after the step's start lies at or beyond its end). The output times
+         * only move on. */
+        while (r->t_out < tret - same_instant_tol(tret)) {
+            r->steps_since_row = 0;
+            next_output_time(r);
+        }
+        return ATD_OK;
+    }
     while (r->t_out < tret - same_instant_tol(tret)) {
         double ts = r->t_out;
-        /* Without a row callback nobody needs the interpolated state, unless the run goes
-         * back to this sample (below). */
-        int have_xs = r->row != NULL;
-        int flag = have_xs ? CVodeGetDky(r->mem, ts, 0, r->xs) : CV_SUCCESS;
+        int flag = CVodeGetDky(r->mem, ts, 0, r->xs);
         if (flag != CV_SUCCESS) {
             return fail_cvode(r, "CVodeGetDky", flag, ts);
         }
@@ -921,10 +1113,6 @@ static int sample_step(atd_cv_run *r, double tret, double *t, int *restarted)
         if (cancelled(r) || te < tret - same_instant_tol(tret)) {
             /* Back to the sample: a cancelled run leaves x there, a late time event is
              * integrated to from there. */
-            flag = have_xs ? CV_SUCCESS : CVodeGetDky(r->mem, ts, 0, r->xs);
-            if (flag != CV_SUCCESS) {
-                return fail_cvode(r, "CVodeGetDky", flag, ts);
-            }
             N_VScale(1.0, r->xs, r->xv);
             *t = ts;
             *restarted = 1;
@@ -1028,7 +1216,7 @@ static int integrate(atd_cv_run *r)
         call = "CVodeSetLinSysFn";
         flag = CVodeSetLinSysFn(r->mem, cv_linsys);
     }
-    if (flag == CV_SUCCESS && m->ng > 0) {
+    if (flag == CV_SUCCESS && m->ng > 0 && !r->own_roots) {
         call = "CVodeRootInit";
         flag = CVodeRootInit(r->mem, (int)m->ng, cv_roots);
         /* Indicators that sit exactly at zero after an event are expected (a locked clutch
@@ -1041,7 +1229,10 @@ static int integrate(atd_cv_run *r)
         return fail_cvode(r, call, flag, t0);
     }
 
-    status = emit(r, t0, N_VGetArrayPointer(r->xv), ATD_ROW_SAMPLE);
+    status = roots_restart(r, t0);
+    if (status == ATD_OK) {
+        status = emit(r, t0, N_VGetArrayPointer(r->xv), ATD_ROW_SAMPLE);
+    }
     if (status != ATD_OK || t_end == t0) {
         return status;
     }
@@ -1077,11 +1268,14 @@ static int integrate(atd_cv_run *r)
             next_output_time(r);
             continue;
         }
-        double tret = t;
+        double tret = t, troot = t;
+        int found = 0, restarted = 0;
         status = step(r, t, te, &tret, &flag);
-        int restarted = 0;
         if (status == ATD_OK) {
-            status = sample_step(r, tret, &t, &restarted);
+            status = roots_check(r, tret, &found, &troot);
+        }
+        if (status == ATD_OK) {
+            status = sample_step(r, troot, &t, &restarted);
         }
         if (status != ATD_OK || restarted) {
             if (status == ATD_OK) {
@@ -1089,8 +1283,16 @@ static int integrate(atd_cv_run *r)
             }
             return status;
         }
-        if (flag == CV_ROOT_RETURN) {
-            flag = CVodeGetRootInfo(r->mem, r->roots);
+        if (found && troot < tret) {
+            /* Back to the crossing inside the step. */
+            flag = CVodeGetDky(r->mem, troot, 0, r->xv);
+            if (flag != CV_SUCCESS) {
+                return fail_cvode(r, "CVodeGetDky", flag, troot);
+            }
+            tret = troot;
+        }
+        if (found || flag == CV_ROOT_RETURN) {
+            flag = found ? CV_SUCCESS : CVodeGetRootInfo(r->mem, r->roots);
             if (flag != CV_SUCCESS) {
                 return fail_cvode(r, "CVodeGetRootInfo", flag, tret);
             }
@@ -1143,6 +1345,19 @@ static int create_workspace(atd_cv_run *r, double *x)
     r->y = malloc((m->ny > 0 ? m->ny : 1) * sizeof *r->y);
     r->roots = malloc((m->ng > 0 ? m->ng : 1) * sizeof *r->roots);
     r->g = malloc((m->ng > 0 ? m->ng : 1) * sizeof *r->g);
+    r->own_roots = tuned && m->ng > 0;
+    if (r->own_roots) {
+        r->gbuf = malloc(3 * m->ng * sizeof *r->gbuf);
+        r->sref = malloc(m->ng * sizeof *r->sref);
+        if (r->gbuf == NULL || r->sref == NULL) {
+            return atd_ctx_error(r->ctx, ATD_ERR_NOMEM,
+                                 "cannot allocate the event workspace for %zu indicators", m->ng);
+        }
+        r->glo = r->gbuf;
+        r->ghi = r->gbuf + m->ng;
+        r->gi = r->gbuf + 2 * m->ng;
+        r->rs = (atd_root_search){.ng = m->ng, .sref = r->sref, .zero_is_crossing = 1};
+    }
     if (r->xv != NULL && r->abstol != NULL) {
         r->jac = SUNDenseMatrix(nx, nx, r->sunctx);
     }
@@ -1190,6 +1405,8 @@ static void destroy_workspace(atd_cv_run *r)
     free(r->y);
     free(r->roots);
     free(r->g);
+    free(r->gbuf);
+    free(r->sref);
 }
 
 static int check_opts(atd_ctx *ctx, const atd_solver_opts *o)
@@ -1318,7 +1535,7 @@ void atd_solver_opts_default(atd_solver_opts *o)
     }
     *o = (atd_solver_opts){
         .rtol = 1e-8,
-        .atol = 1e-8,
+        .atol = 1e-6,
         .max_step_s = 0.0,
         .initial_step_s = 0.0,
         .max_num_steps = 100000,

@@ -42,6 +42,7 @@
 
 #include "atdrive/solver.h"
 #include "atdrive/status.h"
+#include "solver/root_locate.h"
 
 /* Two times belong to one instant when they differ by at most this fraction of
  * max(1 s, |t|), as in the CVODE driver. */
@@ -71,6 +72,8 @@ struct atd_fixed {
     double *g, *g1, *gi, *glo;
     int *sref;
     int *roots;
+    atd_root_search rs; /* reference signs sref, strict crossings */
+    double tb;          /* end of the sub-step being searched for a crossing */
     double *y; /* ny outputs */
 
     double t_instant; /* time of the last event update */
@@ -213,40 +216,6 @@ static int emit(atd_fixed *f, double t, const double *x, atd_row_kind kind)
     return ATD_OK;
 }
 
-static int sign(double v)
-{
-    return (v > 0.0) - (v < 0.0);
-}
-
-/* Reference signs from fresh indicator values: zero means "not known yet". */
-static void reset_signs(atd_fixed *f)
-{
-    for (size_t i = 0; i < f->model->ng; i++) {
-        f->sref[i] = sign(f->g[i]);
-    }
-}
-
-/* An indicator with no sign yet takes the one of its first non-zero value. */
-static void adopt_signs(atd_fixed *f, const double *g)
-{
-    for (size_t i = 0; i < f->model->ng; i++) {
-        if (f->sref[i] == 0) {
-            f->sref[i] = sign(g[i]);
-        }
-    }
-}
-
-/* Whether any indicator is strictly opposite to its reference sign in g. */
-static int crossed(const atd_fixed *f, const double *g)
-{
-    for (size_t i = 0; i < f->model->ng; i++) {
-        if (f->sref[i] != 0 && sign(g[i]) == -f->sref[i]) {
-            return 1;
-        }
-    }
-    return 0;
-}
-
 /* ---- events ----------------------------------------------------------------------------- */
 
 /* One event update at t: the chattering guard, then the model's update of f->x. */
@@ -305,7 +274,7 @@ static int handle_event(atd_fixed *f, double t, const int *roots, int time_event
     if (status == ATD_OK) {
         status = indicators(f, t, f->x, f->g);
     }
-    reset_signs(f);
+    atd_root_reset(&f->rs, f->g);
     f->t = t;
     return status;
 }
@@ -372,81 +341,32 @@ static int rk4(atd_fixed *f, double h, int at_event)
     return status;
 }
 
-/* Brackets the first crossing in the sub-step [f->t, tb] (Illinois method on the Hermite
- * interpolant, after CVODE's cvRootfind): *tr is the right end of the final bracket, where
- * the crossed indicators have their new sign; f->roots gets +1 / -1 for those that crossed
- * upward / downward, and f->xi the state at *tr. Uses f->g1 (the indicators at tb) as the
- * right end's values. */
+/* The indicators at time t of the sub-step [f->t, f->tb] (atd_root_eval_fn), from the
+ * Hermite interpolant; the state there is left in f->xi. */
+static int indicators_inside(void *user, double t, double *g)
+{
+    atd_fixed *f = user;
+    interpolate(f, f->tb, t, f->xi);
+    return indicators(f, t, f->xi, g);
+}
+
+/* Brackets the first crossing in the sub-step [f->t, tb] on the Hermite interpolant
+ * (root_locate.c): *tr is the right end of the final bracket, where the crossed indicators
+ * have their new sign; f->roots gets +1 / -1 for those that crossed upward / downward, and
+ * f->xi the state at *tr. Uses f->g1 (the indicators at tb) as the right end's values. */
 static int locate(atd_fixed *f, double tb, double *tr)
 {
-    size_t ng = f->model->ng;
-    double tlo = f->t, thi = tb;
-    double *glo = f->glo, *ghi = f->g1;
-    memcpy(glo, f->g, ng * sizeof *glo);
-    double alpha = 1.0;
-    int side = 0, side_prev = -1;
-    int xi_at_hi = 0; /* f->xi holds the state at thi */
+    memcpy(f->glo, f->g, f->model->ng * sizeof *f->glo);
     /* The bracket cannot shrink below a few units of round-off of t. */
     double tol = fmax(f->opts.event_tol_s, 8.0 * DBL_EPSILON * fabs(tb));
-    while (thi - tlo > tol) {
-        /* Illinois: a side kept twice halves the weight of its stale end. */
-        alpha = side_prev == side ? (side == 2 ? alpha * 2.0 : alpha * 0.5) : 1.0;
-        /* The secant step on the crossed indicator that is closest to its zero. */
-        double frac_max = -1.0;
-        size_t imax = 0;
-        for (size_t i = 0; i < ng; i++) {
-            if (f->sref[i] != 0 && sign(ghi[i]) == -f->sref[i]) {
-                double d = ghi[i] - alpha * glo[i];
-                double frac = d != 0.0 ? fabs(ghi[i] / d) : 0.0;
-                if (frac > frac_max) {
-                    frac_max = frac;
-                    imax = i;
-                }
-            }
-        }
-        double d = ghi[imax] - alpha * glo[imax];
-        double width = thi - tlo;
-        double tmid = d != 0.0 ? thi - width * ghi[imax] / d : tlo + 0.5 * width;
-        /* A secant step that lands within the tolerance of an end means the root is there:
-         * the trial goes one tolerance inside instead, so that it either closes the bracket
-         * to the tolerance or moves that end. (Creeping up on the root with ever smaller
-         * steps from the far end cost as many indicator evaluations again.) */
-        if (width <= 2.0 * tol) {
-            tmid = tlo + 0.5 * width;
-        } else if (!(tmid - tlo >= tol)) {
-            tmid = tlo + tol;
-        } else if (!(thi - tmid >= tol)) {
-            tmid = thi - tol;
-        }
-        if (!(tmid > tlo && tmid < thi)) {
-            break;
-        }
-        interpolate(f, tb, tmid, f->xi);
-        int status = indicators(f, tmid, f->xi, f->gi);
-        if (status != ATD_OK) {
-            return status;
-        }
-        side_prev = side;
-        if (crossed(f, f->gi)) {
-            thi = tmid;
-            memcpy(ghi, f->gi, ng * sizeof *ghi);
-            xi_at_hi = 1;
-            side = 1;
-        } else {
-            tlo = tmid;
-            memcpy(glo, f->gi, ng * sizeof *glo);
-            xi_at_hi = 0;
-            side = 2;
-        }
+    int at_last = 0;
+    f->tb = tb;
+    int status = atd_root_locate(&f->rs, f->t, tb, tol, f->glo, f->g1, f->gi,
+                                 indicators_inside, f, tr, f->roots, &at_last);
+    if (status == ATD_OK && !at_last) {
+        interpolate(f, tb, *tr, f->xi);
     }
-    for (size_t i = 0; i < ng; i++) {
-        f->roots[i] = (f->sref[i] != 0 && sign(ghi[i]) == -f->sref[i]) ? sign(ghi[i]) : 0;
-    }
-    if (!xi_at_hi) {
-        interpolate(f, tb, thi, f->xi);
-    }
-    *tr = thi;
-    return ATD_OK;
+    return status;
 }
 
 /* t, or t_end when t falls on the instant of a finite t_end. */
@@ -587,6 +507,7 @@ atd_fixed *atd_fixed_create(atd_ctx *ctx, const atd_model *model, const atd_fixe
     f->gi = f->g + 2 * ng;
     f->glo = f->g + 3 * ng;
     f->roots = f->sref + ng;
+    f->rs = (atd_root_search){.ng = model->ng, .sref = f->sref, .zero_is_crossing = 0};
     f->t = NAN;
     return f;
 }
@@ -632,7 +553,7 @@ int atd_fixed_start(atd_fixed *f, double t0, double t_end, double output_interva
     if (status == ATD_OK) {
         status = indicators(f, t0, f->x, f->g);
     }
-    reset_signs(f);
+    atd_root_reset(&f->rs, f->g);
     if (status == ATD_OK) {
         status = emit(f, t0, f->x, ATD_ROW_SAMPLE);
     }
@@ -685,7 +606,7 @@ int atd_fixed_step(atd_fixed *f)
         if (status != ATD_OK) {
             return status;
         }
-        if (m->ng > 0 && crossed(f, f->g1)) {
+        if (m->ng > 0 && atd_root_crossed(&f->rs, f->g1)) {
             double tr;
             status = locate(f, tb, &tr);
             if (status == ATD_OK) {
@@ -710,7 +631,7 @@ int atd_fixed_step(atd_fixed *f)
         memcpy(f->x, f->x1, m->nx * sizeof *f->x);
         memcpy(f->f, f->f1, m->nx * sizeof *f->f);
         memcpy(f->g, f->g1, m->ng * sizeof *f->g);
-        adopt_signs(f, f->g);
+        atd_root_adopt(&f->rs, f->g);
         f->t = tb;
         /* The time event the sub-step stopped at (asked for before the step). */
         if (te - tb <= same_instant_tol(tb)) {

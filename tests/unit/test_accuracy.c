@@ -2,15 +2,19 @@
  * with a run at rtol = atol = 1e-10 in its key outputs to 1e-4 relative (final speeds, the
  * time of every mode change, the minimum torus flow, the fuel used, the engine or source
  * work), and both runs close the energy balance to 1e-6 of the work fed in. The tuned kernels
- * (library vector arithmetic, structured linear solver, the driveline's own Jacobian) agree
- * with SUNDIALS' stock kernels to 1e-6, and the driveline's Jacobian equals plain difference
- * quotients of its derivatives.
+ * (library vector arithmetic, structured linear solver, the driveline's own Jacobian, the
+ * driver's own event location) agree with SUNDIALS' stock kernels (CVODE's root finding
+ * among them) to 1e-6 at rtol = atol = 1e-10, where the integration error no longer hides
+ * a difference; and the driveline's Jacobian equals plain difference quotients of its
+ * derivatives.
  *
  * One kind of event is compared by number only: flow reversals in neutral. There the free
- * turbine and the torus flow keep oscillating about zero flow (period about 1.2 s), and the
- * reversal times drift with any perturbation; by the end of fig11_neutral_coast they differ by
- * 0.2 s between rtol 1e-8 and 1e-10 and by 2e-3 between 1e-10 and 1e-12, with any solver
- * path. The outputs they leave behind (speeds, fuel, work) still agree to 1e-6. */
+ * turbine and the torus flow oscillate about zero flow (period about 2.4 s) with an amplitude
+ * that decays from 1e-3 to 1e-10 m^3/s by the end of fig11_neutral_coast, and the reversal
+ * times drift with any perturbation (0.2 s between rtol 1e-8 and 1e-10 at the end, with any
+ * solver path). Reversals after a half-cycle whose flow stayed below RESOLVED_FLOW_M3_S are
+ * below what the default tolerances resolve and are not counted. The outputs they leave
+ * behind (speeds, fuel, work) still agree to 1e-4. */
 #include <float.h>
 #include <math.h>
 #include <stdio.h>
@@ -31,6 +35,10 @@ static const char *const mode_names[] = {"stator_held", "flow_mode", "lockup_sta
                                          "turbine_held", "gear", "selector", "fuel_cut"};
 enum { N_MODES = sizeof mode_names / sizeof mode_names[0], MAX_CHANGES = 256 };
 
+/* 100 times the absolute tolerance of the torus flow at the default tolerances
+ * (atol 1e-6 times its nominal 0.01 m^3/s). */
+#define RESOLVED_FLOW_M3_S 1e-6
+
 /* Final values compared, where the scenario has them. */
 static const char *const final_names[] = {"vehicle_speed_m_s", "engine_speed_rad_s",
                                           "pump_speed_rad_s", "turbine_speed_rad_s",
@@ -41,6 +49,7 @@ typedef struct change {
     int column; /* index into mode_names */
     double from, to, t;
     int neutral_flow; /* a flow reversal with the selector in neutral */
+    double peak;      /* largest |flow| in the rows since the previous flow reversal */
 } change;
 
 /* What the rows of one run showed. */
@@ -53,6 +62,7 @@ typedef struct watch {
     change changes[MAX_CHANGES];
     size_t n_changes;
     double min_flow;
+    double peak_flow; /* largest |flow| since the last flow reversal */
 } watch;
 
 static int column(const watch *w, const char *name)
@@ -71,6 +81,7 @@ static int on_row(void *user, double t, const double *y, size_t ny, atd_row_kind
     (void)ny;
     if (w->c_flow >= 0) {
         w->min_flow = fmin(w->min_flow, y[w->c_flow]);
+        w->peak_flow = fmax(w->peak_flow, fabs(y[w->c_flow]));
     }
     for (int k = 0; k < N_MODES; k++) {
         if (w->col[k] < 0) {
@@ -82,7 +93,11 @@ static int on_row(void *user, double t, const double *y, size_t ny, atd_row_kind
         } else if (kind == ATD_ROW_POST_EVENT && v != w->pre[k] && w->n_changes < MAX_CHANGES) {
             int neutral = w->c_selector >= 0 && y[w->c_selector] == 0.0;
             int flow = strcmp(mode_names[k], "flow_mode") == 0;
-            w->changes[w->n_changes++] = (change){k, w->pre[k], v, t, neutral && flow};
+            w->changes[w->n_changes++] = (change){k, w->pre[k], v, t, neutral && flow,
+                                                  w->peak_flow};
+            if (flow) {
+                w->peak_flow = 0.0;
+            }
         }
     }
     return 0;
@@ -110,6 +125,19 @@ static int close_rel(double a, double b, double rel, double abs_floor)
     return fabs(a - b) <= rel * fmax(fabs(a), fabs(b)) + abs_floor;
 }
 
+/* The mode changes of a run that are compared: all but the neutral flow reversals after a
+ * half-cycle below RESOLVED_FLOW_M3_S. */
+static size_t resolved_changes(const watch *w, const change **out)
+{
+    size_t n = 0;
+    for (size_t i = 0; i < w->n_changes; i++) {
+        if (!w->changes[i].neutral_flow || w->changes[i].peak >= RESOLVED_FLOW_M3_S) {
+            out[n++] = &w->changes[i];
+        }
+    }
+    return n;
+}
+
 /* Runs a and b agree in the key outputs to rel; prints the worst deviation. */
 static void compare(const char *what, const watch *wa, const atd_run_result *ra,
                     const watch *wb, const atd_run_result *rb, double rel)
@@ -130,12 +158,14 @@ static void compare(const char *what, const watch *wa, const atd_run_result *ra,
         worst = fmax(worst, fabs(wa->min_flow - wb->min_flow) / fabs(wb->min_flow));
     }
     /* The same mode changes in the same order, each at the same time to rel (flow reversals
-     * in neutral: the same number, see the top of the file). */
-    ATD_CHECK(wa->n_changes == wb->n_changes);
+     * in neutral: the same number of resolved ones, see the top of the file). */
+    static const change *ca[MAX_CHANGES], *cb[MAX_CHANGES];
+    size_t na = resolved_changes(wa, ca), nb = resolved_changes(wb, cb);
+    ATD_CHECK(na == nb);
     double worst_t = 0.0;
     size_t timed = 0;
-    for (size_t i = 0; i < wa->n_changes && i < wb->n_changes; i++) {
-        const change *a = &wa->changes[i], *b = &wb->changes[i];
+    for (size_t i = 0; i < na && i < nb; i++) {
+        const change *a = ca[i], *b = cb[i];
         ATD_CHECK(a->column == b->column && a->from == b->from && a->to == b->to);
         ATD_CHECK(a->neutral_flow == b->neutral_flow);
         if (a->neutral_flow) {
@@ -146,7 +176,8 @@ static void compare(const char *what, const watch *wa, const atd_run_result *ra,
         timed++;
     }
     printf("  %-30s worst relative deviation: final values and min flow %.1e, times of %zu "
-           "of %zu mode changes %.1e\n", what, worst, timed, wa->n_changes, worst_t);
+           "of %zu mode changes %.1e (%zu and %zu unresolved neutral flow reversals)\n", what,
+           worst, timed, na, worst_t, wa->n_changes - na, wb->n_changes - nb);
 }
 
 /* The energy residual of a run relative to the work fed in. */
@@ -169,6 +200,7 @@ static void test_scenario(atd_ctx *ctx, const char *name)
     atd_run_result r_def, r_tight, r_stock;
     atd_scenario tight = *s, stock = *s;
     tight.solver.rtol = tight.solver.atol = 1e-10;
+    stock.solver.rtol = stock.solver.atol = 1e-10;
     stock.solver.kernels = ATD_CVODE_STOCK;
     int ok = run(ctx, s, &w_def, &r_def) == ATD_OK;
     ok = run(ctx, &tight, &w_tight, &r_tight) == ATD_OK && ok;
@@ -180,7 +212,7 @@ static void test_scenario(atd_ctx *ctx, const char *name)
                residual(&r_def), residual(&r_tight));
         ATD_CHECK(residual(&r_def) <= 1e-6 && residual(&r_tight) <= 1e-6);
         compare("default vs rtol 1e-10:", &w_def, &r_def, &w_tight, &r_tight, 1e-4);
-        compare("tuned vs stock CVODE kernels:", &w_def, &r_def, &w_stock, &r_stock, 1e-6);
+        compare("tuned vs stock, both 1e-10:", &w_tight, &r_tight, &w_stock, &r_stock, 1e-6);
     }
     atd_scenario_destroy(s);
 }

@@ -1,10 +1,10 @@
 /* The fixed-step real-time mode (src/solver/fixed_step.c): fourth-order convergence on a
  * decay, bounce times of a ball located inside the steps, input steps at exact time events,
  * the rows of atd_simulate, the step-by-step API, every failure path; and on the paper
- * scenarios at h = 1 ms: final speeds within 1e-3 relative of CVODE (in fact about 1e-7),
- * every shift, lock and stator event within one step of CVODE's, the energy balance closed to
- * 1e-6 of the work and the speed ratio exactly 1 while the clutch is locked; and the CLI's
- * --fixed-step option. */
+ * scenarios at h = 1 ms against CVODE at rtol = atol = 1e-10: final speeds within 1e-3
+ * relative (in fact about 1e-9), every shift, lock and stator event within one step of
+ * CVODE's (in fact 1e-8 s), the energy balance closed to 1e-6 of the work and the speed
+ * ratio exactly 1 while the clutch is locked; and the CLI's --fixed-step option. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <signal.h>
@@ -530,10 +530,13 @@ static void test_paper(atd_ctx *ctx, const char *name)
     }
     static watch wc, wf;
     atd_run_result rc, rf;
-    atd_scenario fs = *s;
+    /* The reference: CVODE at tight tolerances, which resolves the flow reversals of the
+     * free turbine in neutral down to the amplitudes the fixed step still follows. */
+    atd_scenario cs = *s, fs = *s;
+    cs.solver.rtol = cs.solver.atol = 1e-10;
     fs.solver.fixed_step_s = 1e-3;
     watch *w[2] = {&wc, &wf};
-    const atd_scenario *sc[2] = {s, &fs};
+    const atd_scenario *sc[2] = {&cs, &fs};
     atd_run_result *res[2] = {&rc, &rf};
     for (int k = 0; k < 2; k++) {
         memset(w[k], 0, sizeof *w[k]);

@@ -126,15 +126,28 @@ static atd_model decay_model(decay *d, atd_ctx *ctx)
                        .state_names = decay_names, .x_nominal = decay_nominal, .ctx = ctx};
 }
 
+/* The analytic comparisons below ask for 1e-6 or better, so the toy models (nominal
+ * magnitudes of 1) run at rtol = atol = 1e-8 rather than at the defaults, which are scaled
+ * for the driveline's states. */
+static atd_solver_opts analytic_opts(void)
+{
+    atd_solver_opts o;
+    atd_solver_opts_default(&o);
+    o.rtol = 1e-8;
+    o.atol = 1e-8;
+    return o;
+}
+
 static void test_decay(atd_ctx *ctx)
 {
+    const atd_solver_opts ao = analytic_opts();
     decay d = {.k_1_s = 1.7342, .fail_after_s = INFINITY};
     atd_model m = decay_model(&d, ctx);
     recorder *rec = recorder_new();
     double x[1] = {2.385};
     const double t0 = 0.31, t_end = 3.05, dt = 0.25;
     atd_solver_stats st;
-    ATD_CHECK_STATUS(atd_simulate(ctx, &m, t0, t_end, dt, x, NULL, record_row, rec, &st), ATD_OK);
+    ATD_CHECK_STATUS(atd_simulate(ctx, &m, t0, t_end, dt, x, &ao, record_row, rec, &st), ATD_OK);
     /* Rows at t0 + k*dt for k = 0..10 (3.06 > 3.05 is left out) and a last one at t_end. */
     ATD_CHECK(rec->n == 12);
     for (size_t k = 0; k + 1 < rec->n && k < 11; k++) {
@@ -164,7 +177,7 @@ static void test_decay(atd_ctx *ctx)
     /* An interval that divides the span ends exactly at t_end, without a sliver row. */
     rec->n = 0;
     x[0] = 2.385;
-    ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, 1.0, 0.1, x, NULL, record_row, rec, NULL), ATD_OK);
+    ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, 1.0, 0.1, x, &ao, record_row, rec, NULL), ATD_OK);
     ATD_CHECK(rec->n == 11);
     ATD_CHECK(rec->t[10] == 1.0);
     ATD_CHECK(rec->t[9] == 9 * 0.1);
@@ -172,7 +185,7 @@ static void test_decay(atd_ctx *ctx)
     /* t_end == t0: the initial row is also the last. */
     rec->n = 0;
     x[0] = 2.385;
-    ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.5, 0.5, 0.1, x, NULL, record_row, rec, NULL), ATD_OK);
+    ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.5, 0.5, 0.1, x, &ao, record_row, rec, NULL), ATD_OK);
     ATD_CHECK(rec->n == 1);
     ATD_CHECK(x[0] == 2.385);
     free(rec);
@@ -276,6 +289,7 @@ static size_t ball_bounce_times(const ball *b, double t_end, double *times, size
 
 static void test_ball(atd_ctx *ctx)
 {
+    const atd_solver_opts ao = analytic_opts();
     ball b = {.g_m_s2 = 9.80665, .e = 0.7312, .clamp = 1};
     atd_model m = ball_model(&b, ctx);
     recorder *rec = recorder_new();
@@ -332,7 +346,7 @@ static void test_ball(atd_ctx *ctx)
     rec->n = 0;
     x[0] = BALL_H0_M;
     x[1] = 0.0;
-    ATD_CHECK_STATUS(atd_simulate(ctx, &m2, 0.0, BALL_T_END_S, 0.1, x, NULL, record_row, rec, &st),
+    ATD_CHECK_STATUS(atd_simulate(ctx, &m2, 0.0, BALL_T_END_S, 0.1, x, &ao, record_row, rec, &st),
                      ATD_OK);
     ATD_CHECK(b2.n_bounces == (long)n);
     ATD_CHECK(st.state_events >= (long)n && st.state_events <= 2 * (long)n);
@@ -437,6 +451,7 @@ static double stepped_exact(const stepped *s, double x0, double t)
 
 static void test_time_event(atd_ctx *ctx)
 {
+    const atd_solver_opts ao = analytic_opts();
     for (int late = 0; late < 2; late++) {
         /* Late: the step at 1.0001234 is announced only at t = 1.0, when CVODE has usually
          * stepped beyond it already; the driver must restart at 1.0. */
@@ -447,7 +462,7 @@ static void test_time_event(atd_ctx *ctx)
         recorder *rec = recorder_new();
         double x[1] = {0.917};
         atd_solver_stats st;
-        ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, 3.0, 0.5, x, NULL, record_row, rec, &st),
+        ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, 3.0, 0.5, x, &ao, record_row, rec, &st),
                          ATD_OK);
         ATD_CHECK(st.time_events == 2);
         int seen_on = 0, seen_off = 0;
@@ -532,12 +547,13 @@ static const atd_model_ops clock_ops = {
 
 static void test_coincident_events(atd_ctx *ctx)
 {
+    const atd_solver_opts ao = analytic_opts();
     clock_switch c = {.t_sw_s = 0.7513, .t_te_s = 0.7513};
     atd_model m = {.self = &c, .ops = &clock_ops, .nx = 1, .ng = 1, .ny = 1, .ctx = ctx};
     recorder *rec = recorder_new();
     double x[1] = {1.25};
     atd_solver_stats st;
-    ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, 2.0, 0.5, x, NULL, record_row, rec, &st), ATD_OK);
+    ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, 2.0, 0.5, x, &ao, record_row, rec, &st), ATD_OK);
     ATD_CHECK(c.n == 2);
     ATD_CHECK(c.order[0] == 1 && c.order[1] == 2);
     ATD_CHECK(c.when[0] == 0.7513 && c.when[1] == 0.7513);
@@ -627,6 +643,7 @@ static const char *const block_names[] = {"position_m", "speed_m_s"};
 
 static void test_friction(atd_ctx *ctx)
 {
+    const atd_solver_opts ao = analytic_opts();
     block b = {.m_kg = 1.37, .mu_k = 0.31, .mu_s = 0.45, .f0_N = 1.2, .rate_N_s = 0.83};
     b.normal_N = b.m_kg * 9.80665;
     atd_model m = {.self = &b, .ops = &block_ops, .nx = 2, .ng = 2, .ny = 4,
@@ -635,7 +652,7 @@ static void test_friction(atd_ctx *ctx)
     double x[2] = {0.0, v0};
     atd_solver_stats st;
     recorder *rec = recorder_new();
-    ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, t_end, 0.25, x, NULL, record_row, rec, &st), ATD_OK);
+    ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, t_end, 0.25, x, &ao, record_row, rec, &st), ATD_OK);
 
     /* Sliding: v = v0 + ((f0 - mu_k N) t + rate t^2 / 2) / m = 0 at the smaller root. */
     double qa = b.rate_N_s / (2.0 * b.m_kg), qb = (b.f0_N - b.mu_k * b.normal_N) / b.m_kg;
@@ -770,12 +787,13 @@ static const char *const blowup_names[] = {"x_blow"};
 
 static void test_failures(atd_ctx *ctx)
 {
+    const atd_solver_opts ao = analytic_opts();
     /* A right-hand side that records its own error: its status and message come back, with
      * the time and the named state appended. */
     decay d = {.k_1_s = 0.9, .fail_after_s = 0.7, .set_ctx_error = 1};
     atd_model m = decay_model(&d, ctx);
     double x[1] = {1.5};
-    ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, 2.0, 0.1, x, NULL, NULL, NULL, NULL),
+    ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, 2.0, 0.1, x, &ao, NULL, NULL, NULL),
                      ATD_ERR_MODEL);
     const char *msg = atd_ctx_message(ctx);
     ATD_CHECK(contains(msg, "pressure went negative"));
@@ -852,8 +870,7 @@ static void test_cancel(atd_ctx *ctx)
     decay d = {.k_1_s = 0.9, .fail_after_s = INFINITY};
     atd_model m = decay_model(&d, ctx);
     volatile sig_atomic_t cancel = 1;
-    atd_solver_opts o;
-    atd_solver_opts_default(&o);
+    atd_solver_opts o = analytic_opts();
     o.cancel = &cancel;
     double x[1] = {1.5};
     ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, 2.0, 0.1, x, &o, NULL, NULL, NULL),
@@ -963,7 +980,7 @@ static void test_invalid(atd_ctx *ctx)
     /* Defaults. */
     atd_solver_opts def;
     atd_solver_opts_default(&def);
-    ATD_CHECK(def.rtol == 1e-8 && def.atol == 1e-8 && def.max_step_s == 0.0 &&
+    ATD_CHECK(def.rtol == 1e-8 && def.atol == 1e-6 && def.max_step_s == 0.0 &&
               def.initial_step_s == 0.0 && def.max_num_steps == 100000 && def.max_order == 5 &&
               def.max_events_per_instant == 50 && def.max_events == 1000000 &&
               def.cancel == NULL);

@@ -1,0 +1,109 @@
+/* Zero-crossing location shared by the CVODE driver and the fixed-step mode: see
+ * root_locate.h. */
+#include "solver/root_locate.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "atdrive/status.h"
+
+static int sign(double v)
+{
+    return (v > 0.0) - (v < 0.0);
+}
+
+void atd_root_reset(const atd_root_search *s, const double *g)
+{
+    for (size_t i = 0; i < s->ng; i++) {
+        s->sref[i] = sign(g[i]);
+    }
+}
+
+void atd_root_adopt(const atd_root_search *s, const double *g)
+{
+    for (size_t i = 0; i < s->ng; i++) {
+        if (s->sref[i] == 0) {
+            s->sref[i] = sign(g[i]);
+        }
+    }
+}
+
+static int crossed_one(const atd_root_search *s, size_t i, double g)
+{
+    return s->sref[i] != 0 && (sign(g) == -s->sref[i] || (s->zero_is_crossing && g == 0.0));
+}
+
+int atd_root_crossed(const atd_root_search *s, const double *g)
+{
+    for (size_t i = 0; i < s->ng; i++) {
+        if (crossed_one(s, i, g[i])) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
+int atd_root_locate(const atd_root_search *s, double tlo, double thi, double tol, double *glo,
+                    double *ghi, double *gi, atd_root_eval_fn eval, void *user, double *tr,
+                    int *roots, int *at_last)
+{
+    size_t ng = s->ng;
+    double alpha = 1.0;
+    int side = 0, side_prev = -1;
+    *at_last = 0;
+    while (thi - tlo > tol) {
+        /* Illinois: a side kept twice halves the weight of its stale end. */
+        alpha = side_prev == side ? (side == 2 ? alpha * 2.0 : alpha * 0.5) : 1.0;
+        /* The secant step on the crossed indicator that is closest to its zero. */
+        double frac_max = -1.0;
+        size_t imax = 0;
+        for (size_t i = 0; i < ng; i++) {
+            if (crossed_one(s, i, ghi[i])) {
+                double d = ghi[i] - alpha * glo[i];
+                double frac = d != 0.0 ? fabs(ghi[i] / d) : 0.0;
+                if (frac > frac_max) {
+                    frac_max = frac;
+                    imax = i;
+                }
+            }
+        }
+        double d = ghi[imax] - alpha * glo[imax];
+        double width = thi - tlo;
+        double tmid = d != 0.0 ? thi - width * ghi[imax] / d : tlo + 0.5 * width;
+        /* A secant step that lands within the tolerance of an end means the root is there:
+         * the trial goes one tolerance inside instead, so that it either closes the bracket
+         * to the tolerance or moves that end. (Creeping up on the root with ever smaller
+         * steps from the far end costs as many indicator evaluations again.) */
+        if (width <= 2.0 * tol) {
+            tmid = tlo + 0.5 * width;
+        } else if (!(tmid - tlo >= tol)) {
+            tmid = tlo + tol;
+        } else if (!(thi - tmid >= tol)) {
+            tmid = thi - tol;
+        }
+        if (!(tmid > tlo && tmid < thi)) {
+            break;
+        }
+        int status = eval(user, tmid, gi);
+        if (status != ATD_OK) {
+            return status;
+        }
+        side_prev = side;
+        if (atd_root_crossed(s, gi)) {
+            thi = tmid;
+            memcpy(ghi, gi, ng * sizeof *ghi);
+            *at_last = 1;
+            side = 1;
+        } else {
+            tlo = tmid;
+            memcpy(glo, gi, ng * sizeof *glo);
+            *at_last = 0;
+            side = 2;
+        }
+    }
+    for (size_t i = 0; i < ng; i++) {
+        roots[i] = crossed_one(s, i, ghi[i]) ? -s->sref[i] : 0;
+    }
+    *tr = thi;
+    return ATD_OK;
+}

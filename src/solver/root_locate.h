@@ -1,0 +1,42 @@
+/* Locating the first zero crossing of event indicators inside a step (internal header; the
+ * CVODE driver and the fixed-step mode share it). Each solver supplies the indicators at a
+ * time inside the step from its own interpolant. */
+#ifndef ATD_ROOT_LOCATE_H
+#define ATD_ROOT_LOCATE_H
+
+#include <stddef.h>
+
+/* Indicator values g (ng) at time t inside the step, from the solver's interpolant.
+ * Returns ATD_OK or a failure status (already recorded by the callee). */
+typedef int (*atd_root_eval_fn)(void *user, double t, double *g);
+
+typedef struct atd_root_search {
+    size_t ng;
+    /* Reference sign of each indicator: the sign of its last non-zero value, 0 while it has
+     * none (zero at a restart, see atd_root_adopt). */
+    int *sref;
+    /* An indicator that is exactly zero has crossed when it has a reference sign (CVODE's
+     * rule: a root exactly at a step end is reported); otherwise only a value strictly of
+     * the opposite sign has. */
+    int zero_is_crossing;
+} atd_root_search;
+
+/* Reference signs from fresh values g (a restart). */
+void atd_root_reset(const atd_root_search *s, const double *g);
+/* Indicators without a reference sign take the sign of g, the others keep theirs. */
+void atd_root_adopt(const atd_root_search *s, const double *g);
+/* Whether some indicator with a reference sign has crossed in g. */
+int atd_root_crossed(const atd_root_search *s, const double *g);
+
+/* Brackets the first crossing in [tlo, thi] by the Illinois method (after CVODE's
+ * cvRootfind) until the bracket is at most tol wide. glo and ghi hold the indicators at tlo
+ * and thi, where ghi must have crossed; both are overwritten, ghi ends as the values at *tr,
+ * the right end of the final bracket. gi is scratch (ng). roots gets -sref for the
+ * indicators that crossed at *tr (+1 upward, -1 downward) and 0 for the others. *at_last is 1
+ * when *tr was the time of the last eval call (so the caller's interpolated state there is
+ * still current), 0 otherwise. */
+int atd_root_locate(const atd_root_search *s, double tlo, double thi, double tol, double *glo,
+                    double *ghi, double *gi, atd_root_eval_fn eval, void *user, double *tr,
+                    int *roots, int *at_last);
+
+#endif
