@@ -144,6 +144,11 @@ ATD_API void atd_engine_derivatives(const atd_engine *eng, const atd_engine_mode
  *  constant of fixed sign so that they never trigger. */
 ATD_API void atd_engine_indicators(const atd_engine *eng, const atd_engine_modes *m, double alpha_deg,
                            double w_rad_s, const double *x, double *g);
+/** The same, given the outputs `out` of atd_engine_derivatives at the same arguments: an
+ *  assembly that has just evaluated the engine saves evaluating its port flow again. */
+ATD_API void atd_engine_indicators_from(const atd_engine *eng, const atd_engine_modes *m,
+                                        double alpha_deg, double w_rad_s, const double *x,
+                                        const atd_engine_out *out, double *g);
 /** Sets the modes consistent with the state at an event instant (or at the start) and applies
  *  the resets that go with them (u_i := dashpot at a fuel-cut start). Returns 1 when a mode
  *  changed or x was reset, 0 otherwise; a second call with nothing changed returns 0. */

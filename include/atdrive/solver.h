@@ -33,7 +33,7 @@ typedef enum atd_cvode_kernels {
 typedef struct atd_solver_opts {
     double rtol;              /**< relative tolerance [-], > 0; default 1e-8 */
     double atol;              /**< absolute tolerance, scaled per state by x_nominal [-];
-                                   default 1e-8 */
+                                   default 1e-6 */
     double max_step_s;        /**< largest step [s], > 0 (0: no limit); default 0 */
     double initial_step_s;    /**< first step [s] (0: solver's choice); default 0 */
     long max_num_steps;       /**< steps allowed between two outputs; default 100000 */

@@ -354,9 +354,9 @@ typedef struct port_flow {
 static port_flow port_air(const atd_engine_params *p, double w, double p_m)
 {
     port_flow f;
-    double n = w / KRPM;
+    double n = w * (1.0 / KRPM);
     double eta_speed = p->vol_eff_e0 + (p->vol_eff_e1 + p->vol_eff_e2 * n) * n;
-    double swept = p->displacement_m3 * fmax(w, 0.0) / (4.0 * ATD_PI);
+    double swept = p->displacement_m3 * fmax(w, 0.0) * (1.0 / (4.0 * ATD_PI));
     double rho_m = p_m / (p->gas_constant_J_kgK * p->manifold_temperature_K);
     double ideal = eta_speed * rho_m * swept;
     f.p_ex_Pa = p->ambient_pressure_Pa + p->exhaust_backpressure_coeff * ideal * ideal;
@@ -387,8 +387,8 @@ typedef struct film_coeffs {
 static film_coeffs film(const atd_engine_params *p, double w, double p_m)
 {
     film_coeffs c;
-    double n = w / KRPM;
-    double pb = p_m / ATD_BAR;
+    double n = w * (1.0 / KRPM);
+    double pb = p_m * (1.0 / ATD_BAR);
     c.fraction = fmin(fmax(-0.277 * pb - 0.055 * n + 0.68, 0.0), p->film_fraction_max);
     double dp = pb - 0.825;
     double tau = 1.35 * (-0.672 * n + 1.68) * dp * dp + (-0.06 * n + 0.15) + 0.56;
@@ -422,8 +422,8 @@ static double injection(const atd_engine_params *p, int fuel_cut, double mdot_ap
 static double indicated_efficiency(const atd_engine_params *p, double w, double p_m,
                                    double lambda)
 {
-    double n = fmax(w, p->min_speed_rad_s) / KRPM;
-    double pb = p_m / ATD_BAR;
+    double n = fmax(w, p->min_speed_rad_s) * (1.0 / KRPM);
+    double pb = p_m * (1.0 / ATD_BAR);
     double lam = fmin(lambda, p->lambda_efficiency_cap);
     double eta_n = 0.558 * (1.0 - 0.392 * exp(-0.36 * log(n))); /* n^-0.36, cheaper than pow */
     double eta_p = 0.9301 + 0.2154 * pb - 0.1657 * pb * pb;
@@ -433,7 +433,7 @@ static double indicated_efficiency(const atd_engine_params *p, double w, double 
 
 static double fmep_Pa(const atd_engine_params *p, double w)
 {
-    double n = w / KRPM;
+    double n = w * (1.0 / KRPM);
     return (p->fmep_f0_bar + (p->fmep_f1_bar + p->fmep_f2_bar * n) * n) * ATD_BAR;
 }
 
@@ -514,7 +514,8 @@ void atd_engine_derivatives(const atd_engine *eng, const atd_engine_modes *m, do
         double eta_i = indicated_efficiency(p, w_rad_s, p_m, lambda);
         t_ind = p->fuel_lhv_J_kg * eta_i * lag / fmax(w_rad_s, p->min_speed_rad_s);
     }
-    double t_loss = (fmep_Pa(p, w_rad_s) + pf.p_ex_Pa - p_m) * p->displacement_m3 / (4.0 * ATD_PI);
+    double t_loss = (fmep_Pa(p, w_rad_s) + pf.p_ex_Pa - p_m) * p->displacement_m3 *
+                    (1.0 / (4.0 * ATD_PI));
 
     if (dxdt != NULL) {
         dxdt[ATD_ENG_X_MANIFOLD_PRESSURE] = p->gas_constant_J_kgK * p->manifold_temperature_K /
@@ -549,6 +550,16 @@ void atd_engine_derivatives(const atd_engine *eng, const atd_engine_modes *m, do
 void atd_engine_indicators(const atd_engine *eng, const atd_engine_modes *m, double alpha_deg,
                            double w_rad_s, const double *x, double *g)
 {
+    atd_engine_out out;
+    out.port_flow_kg_s =
+        port_air(&eng->p, w_rad_s, x[ATD_ENG_X_MANIFOLD_PRESSURE]).mdot_kg_s;
+    atd_engine_indicators_from(eng, m, alpha_deg, w_rad_s, x, &out, g);
+}
+
+void atd_engine_indicators_from(const atd_engine *eng, const atd_engine_modes *m,
+                                double alpha_deg, double w_rad_s, const double *x,
+                                const atd_engine_out *out, double *g)
+{
     const atd_engine_params *p = &eng->p;
     g[ATD_ENG_G_THROTTLE] = alpha_deg - p->closed_throttle_deg;
     g[ATD_ENG_G_CUT_ON] = (m->throttle_closed && !m->fuel_cut)
@@ -563,8 +574,7 @@ void atd_engine_indicators(const atd_engine *eng, const atd_engine_modes *m, dou
         g[ATD_ENG_G_ISC_LOW] = INACTIVE_INDICATOR;
         g[ATD_ENG_G_ISC_HIGH] = INACTIVE_INDICATOR;
     }
-    port_flow pf = port_air(p, w_rad_s, x[ATD_ENG_X_MANIFOLD_PRESSURE]);
-    g[ATD_ENG_G_MISFIRE] = misfire_indicator(p, pf.mdot_kg_s, x[ATD_ENG_X_FUEL_LAG]);
+    g[ATD_ENG_G_MISFIRE] = misfire_indicator(p, out->port_flow_kg_s, x[ATD_ENG_X_FUEL_LAG]);
 }
 
 /* The comparisons include the boundary (>=, <=) on the side the mode moves to, so that a state

@@ -335,7 +335,8 @@ static int dl_indicators(void *self, double t, const double *x, double *g)
     dl_evaluate(d, t, v, x + DX_ENG, &e);
     double cap = capacity(d, t);
     atd_cpl_indicators(&d->tc, &d->mech, v, e.lambda, cap * d->s.lockup.static_factor, g);
-    atd_engine_indicators(&d->eng, &d->em, e.throttle_deg, v[ATD_V_P], x + DX_ENG, g + DG_ENG);
+    atd_engine_indicators_from(&d->eng, &d->em, e.throttle_deg, v[ATD_V_P], x + DX_ENG, &e.eo,
+                               g + DG_ENG);
     g[DG_POWER_FLOW] = d->mech.active[ATD_CON_GEAR]
                            ? (double)d->power_dir * e.lambda[ATD_CON_GEAR] : 1.0;
     if (d->mech.active[ATD_CON_WHEEL]) {

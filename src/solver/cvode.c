@@ -119,6 +119,7 @@ typedef struct atd_cv_run {
     long steps_since_row; /* CVODE steps since the last row (bounded by max_num_steps) */
     /* The time event the current step may end at, and the double just below it. */
     double t_event, t_event_left;
+    double tstop_set; /* the stop time CVODE has (NAN: to be set) */
 
     /* The last failure a callback reported to CVODE during the current CVode call. */
     const char *cb_name; /* "derivatives", "event_indicators" or "jacobian"; NULL: none */
@@ -680,6 +681,24 @@ static int cv_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *data)
     return 0;
 }
 
+/* The error weights 1/(rtol |y_i| + atol nominal_i), CVODE's own for the same tolerances
+ * (cvEwtSetSV), in one pass instead of five vector operations per step. A weight that would
+ * not be positive and finite fails, as in CVODE. */
+static int cv_error_weights(N_Vector y, N_Vector ewt, void *data)
+{
+    const atd_cv_run *r = data;
+    const double *yd = N_VGetArrayPointer(y), *atol = N_VGetArrayPointer(r->abstol);
+    double *w = N_VGetArrayPointer(ewt);
+    double rtol = r->opts.rtol;
+    int bad = 0;
+    for (size_t i = 0; i < r->model->nx; i++) {
+        double tol = rtol * fabs(yd[i]) + atol[i];
+        bad |= !(tol > 0.0);
+        w[i] = 1.0 / tol;
+    }
+    return bad ? -1 : 0;
+}
+
 static int cv_roots(sunrealtype t, N_Vector y, sunrealtype *g, void *data)
 {
     atd_cv_run *r = data;
@@ -943,6 +962,7 @@ static int reinit(atd_cv_run *r, double t)
         return fail_cvode(r, "CVodeReInit", flag, t);
     }
     r->stats.reinits++;
+    r->tstop_set = NAN;
     return roots_restart(r, t);
 }
 
@@ -1052,11 +1072,16 @@ static void next_output_time(atd_cv_run *r)
 static int step(atd_cv_run *r, double t, double te, double *tret, int *flag)
 {
     double tstop = fmin(te, r->t_end);
-    r->t_event = te;
-    r->t_event_left = nextafter(te, -INFINITY);
-    int rc = CVodeSetStopTime(r->mem, tstop);
-    if (rc != CV_SUCCESS) {
-        return fail_cvode(r, "CVodeSetStopTime", rc, t);
+    /* The stop time is set again only when it changes, after a restart, and after it was
+     * reached (where CVODE may have disarmed it). */
+    if (!(tstop == r->tstop_set && r->t_event == te)) {
+        r->t_event = te;
+        r->t_event_left = nextafter(te, -INFINITY);
+        int rc = CVodeSetStopTime(r->mem, tstop);
+        if (rc != CV_SUCCESS) {
+            return fail_cvode(r, "CVodeSetStopTime", rc, t);
+        }
+        r->tstop_set = tstop;
     }
     r->cb_name = NULL;
     r->cv_msg[0] = '\0';
@@ -1064,6 +1089,9 @@ static int step(atd_cv_run *r, double t, double te, double *tret, int *flag)
     *flag = CVode(r->mem, fmin(r->t_out, tstop), r->xv, tret, CV_ONE_STEP);
     if (*flag < 0) {
         return fail_cvode(r, "CVode", *flag, *tret);
+    }
+    if (*tret >= tstop) {
+        r->tstop_set = NAN;
     }
     if (++r->steps_since_row > r->opts.max_num_steps) {
         return fail(r, ATD_ERR_SOLVER, 0, *tret,
@@ -1192,6 +1220,10 @@ static int integrate(atd_cv_run *r)
     }
     const char *call = "CVodeSVtolerances";
     flag = CVodeSVtolerances(r->mem, r->opts.rtol, r->abstol);
+    if (flag == CV_SUCCESS && r->opts.kernels == ATD_CVODE_TUNED) {
+        call = "CVodeWFtolerances";
+        flag = CVodeWFtolerances(r->mem, cv_error_weights);
+    }
     if (flag == CV_SUCCESS) {
         call = "CVodeSetUserData";
         flag = CVodeSetUserData(r->mem, r);
@@ -1591,6 +1623,7 @@ int atd_simulate(atd_ctx *ctx, const atd_model *model, double t0, double t_end,
     r.user = user;
     r.cb_index = SIZE_MAX;
     r.t_event = r.t_event_left = INFINITY;
+    r.tstop_set = NAN;
 
     status = create_workspace(&r, x);
     if (status == ATD_OK) {

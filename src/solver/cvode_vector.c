@@ -105,16 +105,25 @@ static sunrealtype v_maxnorm(N_Vector x)
     return m;
 }
 
+/* Four partial sums, so that the additions do not wait for each other (CVODE takes several
+ * norms per step). */
 static sunrealtype v_wrmsnorm(N_Vector x, N_Vector w)
 {
     sunindextype n = NV_LENGTH_S(x);
     const sunrealtype *xd = NV_DATA_S(x), *wd = NV_DATA_S(w);
-    sunrealtype s = 0.0;
-    for (sunindextype i = 0; i < n; i++) {
-        sunrealtype p = xd[i] * wd[i];
-        s += p * p;
+    sunrealtype s[4] = {0.0, 0.0, 0.0, 0.0};
+    sunindextype i = 0;
+    for (; i + 4 <= n; i += 4) {
+        for (int k = 0; k < 4; k++) {
+            sunrealtype p = xd[i + k] * wd[i + k];
+            s[k] += p * p;
+        }
     }
-    return sqrt(s / (sunrealtype)n);
+    for (; i < n; i++) {
+        sunrealtype p = xd[i] * wd[i];
+        s[0] += p * p;
+    }
+    return sqrt(((s[0] + s[1]) + (s[2] + s[3])) / (sunrealtype)n);
 }
 
 static sunrealtype v_min(N_Vector x)

@@ -12,18 +12,25 @@ static int sign(double v)
     return (v > 0.0) - (v < 0.0);
 }
 
-void atd_root_reset(const atd_root_search *s, const double *g)
+void atd_root_reset(atd_root_search *s, const double *g)
 {
+    s->n_unsigned = 0;
     for (size_t i = 0; i < s->ng; i++) {
         s->sref[i] = sign(g[i]);
+        s->n_unsigned += s->sref[i] == 0;
     }
 }
 
-void atd_root_adopt(const atd_root_search *s, const double *g)
+void atd_root_adopt(atd_root_search *s, const double *g)
 {
+    if (s->n_unsigned == 0) {
+        return;
+    }
+    s->n_unsigned = 0;
     for (size_t i = 0; i < s->ng; i++) {
         if (s->sref[i] == 0) {
             s->sref[i] = sign(g[i]);
+            s->n_unsigned += s->sref[i] == 0;
         }
     }
 }
@@ -33,14 +40,17 @@ static int crossed_one(const atd_root_search *s, size_t i, double g)
     return s->sref[i] != 0 && (sign(g) == -s->sref[i] || (s->zero_is_crossing && g == 0.0));
 }
 
+/* Without early exit or branches: this runs after every step, and the answer is almost
+ * always no. */
 int atd_root_crossed(const atd_root_search *s, const double *g)
 {
+    int any = 0;
+    int zero_counts = s->zero_is_crossing != 0;
     for (size_t i = 0; i < s->ng; i++) {
-        if (crossed_one(s, i, g[i])) {
-            return 1;
-        }
+        double r = (double)s->sref[i];
+        any |= (r * g[i] < 0.0) | (zero_counts & (g[i] == 0.0) & (r != 0.0));
     }
-    return 0;
+    return any;
 }
 
 int atd_root_locate(const atd_root_search *s, double tlo, double thi, double tol, double *glo,

@@ -19,12 +19,13 @@ typedef struct atd_root_search {
      * rule: a root exactly at a step end is reported); otherwise only a value strictly of
      * the opposite sign has. */
     int zero_is_crossing;
+    size_t n_unsigned; /* indicators without a reference sign */
 } atd_root_search;
 
 /* Reference signs from fresh values g (a restart). */
-void atd_root_reset(const atd_root_search *s, const double *g);
+void atd_root_reset(atd_root_search *s, const double *g);
 /* Indicators without a reference sign take the sign of g, the others keep theirs. */
-void atd_root_adopt(const atd_root_search *s, const double *g);
+void atd_root_adopt(atd_root_search *s, const double *g);
 /* Whether some indicator with a reference sign has crossed in g. */
 int atd_root_crossed(const atd_root_search *s, const double *g);
 

@@ -328,6 +328,7 @@ typedef struct run_result {
     int mode_switches;   /* mode changes handled */
     double final[NS];
     atd_engine_modes final_modes;
+    int indicators_from_differ; /* steps where atd_engine_indicators_from disagreed */
 } run_result;
 
 /* Fixed-step RK4 at 1 ms. The modes are settled by update_modes at the start; after every
@@ -335,7 +336,7 @@ typedef struct run_result {
  * which must then be idempotent. */
 static run_result run_crank(crank_rig *r, double *s, double duration_s)
 {
-    run_result res = {0.0, 0.0, 1e9, 1e9, 1e9, 0.0, 0.0, 0, 0, {0}, {0, 0, ATD_ISC_FROZEN, 0}};
+    run_result res = {0.0, 0.0, 1e9, 1e9, 1e9, 0.0, 0.0, 0, 0, {0}, {0, 0, ATD_ISC_FROZEN, 0}, 0};
     const double h = 1e-3;
     const int steps = (int)(duration_s / h + 0.5);
     double alpha = rig_throttle(r, 0.0, 0.0);
@@ -349,6 +350,12 @@ static run_result run_crank(crank_rig *r, double *s, double duration_s)
         rk4_step(r, t0, s, h);
         alpha = rig_throttle(r, t, t);
         atd_engine_indicators(&r->eng, &r->m, alpha, s[ATD_ENG_NX], s, g_new);
+        /* The variant that takes the engine's outputs gives the same values to the bit. */
+        double g_from[ATD_ENG_NG];
+        atd_engine_out eo;
+        atd_engine_derivatives(&r->eng, &r->m, alpha, s[ATD_ENG_NX], s, NULL, &eo);
+        atd_engine_indicators_from(&r->eng, &r->m, alpha, s[ATD_ENG_NX], s, &eo, g_from);
+        res.indicators_from_differ += memcmp(g_from, g_new, sizeof g_new) != 0;
         int crossed = 0;
         for (int j = 0; j < ATD_ENG_NG; j++) {
             crossed |= (g_old[j] > 0.0) != (g_new[j] > 0.0);
@@ -441,6 +448,7 @@ static void test_idle(void)
         ATD_CHECK(res.settle_s <= 10.0);
         ATD_CHECK(res.n_min_rpm > 600.0);
         ATD_CHECK(res.mode_mismatch == 0);
+        ATD_CHECK(res.indicators_from_differ == 0);
         ATD_CHECK(res.mode_switches >= 1);
         ATD_CHECK_CLOSE(res.final[ATD_ENG_NX] / ATD_RPM, 750.0, 0.0, 0.5);
 
@@ -522,6 +530,7 @@ static void test_snap_shut(void)
            res.n_max_rpm, res.cut_s, res.cut_end_rpm, res.t_min_Nm, res.n_min_after_cut_rpm,
            res.settle_s, res.final[ATD_ENG_X_FUEL_USED] * 1e3, res.mode_switches);
     ATD_CHECK(res.mode_mismatch == 0);
+    ATD_CHECK(res.indicators_from_differ == 0);
     ATD_CHECK_CLOSE(res.n_max_rpm, 4480.0, 0.01, 0.0);
     ATD_CHECK_CLOSE(res.cut_s, 1.75, 0.15, 0.0);
     ATD_CHECK_CLOSE(res.cut_end_rpm, 1200.0, 0.0, 5.0);
