@@ -37,7 +37,7 @@ typedef struct atd_solver_opts {
     double max_step_s;        /**< largest step [s], > 0 (0: no limit); default 0 */
     double initial_step_s;    /**< first step [s] (0: solver's choice); default 0 */
     long max_num_steps;       /**< steps allowed between two outputs; default 100000 */
-    int max_order;            /**< BDF order 1..5; default 5 */
+    int max_order;            /**< largest BDF order 1..5; default 4 (see docs/performance.md) */
     int max_events_per_instant; /**< event iterations allowed at one instant; default 50 */
     long max_events;          /**< events allowed in a run (0: no limit); default 1000000 */
     atd_cvode_kernels kernels; /**< numerical kernels; default ATD_CVODE_TUNED */

@@ -1571,7 +1571,7 @@ void atd_solver_opts_default(atd_solver_opts *o)
         .max_step_s = 0.0,
         .initial_step_s = 0.0,
         .max_num_steps = 100000,
-        .max_order = 5,
+        .max_order = 4,
         .max_events_per_instant = 50,
         .max_events = 1000000,
         .kernels = ATD_CVODE_TUNED,

@@ -981,7 +981,7 @@ static void test_invalid(atd_ctx *ctx)
     atd_solver_opts def;
     atd_solver_opts_default(&def);
     ATD_CHECK(def.rtol == 1e-8 && def.atol == 1e-6 && def.max_step_s == 0.0 &&
-              def.initial_step_s == 0.0 && def.max_num_steps == 100000 && def.max_order == 5 &&
+              def.initial_step_s == 0.0 && def.max_num_steps == 100000 && def.max_order == 4 &&
               def.max_events_per_instant == 50 && def.max_events == 1000000 &&
               def.cancel == NULL);
     /* A NULL opts means the defaults; after a successful run the ctx is clear. */
