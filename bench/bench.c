@@ -257,9 +257,12 @@ static double timed_run(const bench *b, const atd_scenario *s, int rows, atd_run
 
 static int run_scenarios(const bench *b, const eval_costs *c)
 {
-    printf("\nVariable step (CVODE, default tolerances rtol = atol = 1e-8), median of %d runs; "
-           "'stock' = SUNDIALS' own vector\noperations, dense LU and difference-quotient "
-           "Jacobian, run interleaved with the tuned path:\n", b->repeat);
+    atd_solver_opts def;
+    atd_solver_opts_default(&def);
+    printf("\nVariable step (CVODE, default settings rtol = %g, atol = %g x nominal, BDF order "
+           "<= %d), median of %d runs;\n'stock' = SUNDIALS' own vector operations, dense LU, "
+           "difference-quotient Jacobian and root finding,\nrun interleaved with the tuned "
+           "path:\n", def.rtol, def.atol, def.max_order, b->repeat);
     printf("%-22s %5s %8s %8s %8s %7s %7s %7s %5s %5s %5s %4s %5s %6s %6s\n", "case", "sim s",
            "wall ms", "final", "stock", "speedup", "x calib", "x real", "steps", "rhs", "jac",
            "evts", "rows", "us/rhs", "model");

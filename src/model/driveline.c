@@ -749,7 +749,7 @@ int atd_driveline_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a)
     double wheel_inertia = vp->mass_kg * vp->tyre_radius_m * vp->tyre_radius_m +
                            vp->wheel_inertia_kg_m2;
     atd_mech_init(&d->mech, &d->tc, s->engine.crank_inertia_kg_m2, 5, wheel_inertia);
-    /* Nominal magnitudes for the absolute tolerances (atol times these; model.md section 8).
+    /* Nominal magnitudes for the absolute tolerances (atol times these; model.md section 9).
      * The flow's is the size of the part-load and reverse flows (0.005-0.025 m^3/s in the
      * paper's coasting runs), not of the full-load flow; the energies' makes each term of the
      * energy balance accurate to about 1e-3 J. */

@@ -450,7 +450,7 @@ int atd_rig_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a)
         return rc;
     }
     atd_mech_init(&r->mech, &r->tc, 0.0, 4, 0.0);
-    /* Nominal magnitudes for the absolute tolerances (atol times these; model.md section 8):
+    /* Nominal magnitudes for the absolute tolerances (atol times these; model.md section 9):
      * speeds 100 rad/s; flow 0.01 m^3/s, the size of the part-load and reverse flows; energies
      * 1e3 J, so that the energy balance closes to about 1e-3 J per term. */
     const double nominal[RIG_NX] = {100.0, 100.0, 100.0, 0.01, 1.0e3, 1.0e3, 1.0e3, 1.0e3};

@@ -1,9 +1,11 @@
-/* Driving an atd_model (atdrive/model.h) through time with SUNDIALS CVODE: BDF, root
- * finding for state events and stop times for time events. With the default (tuned) kernels
- * the Newton systems are solved by a direct solver that factors only the coupled block of the
- * Newton matrix (below), with the model's Jacobian when it has one and difference quotients
- * otherwise, and the vector arithmetic is cvode_vector.c's; ATD_CVODE_STOCK uses SUNDIALS'
- * own dense solver, difference-quotient Jacobian and vectors instead. With
+/* Driving an atd_model (atdrive/model.h) through time with SUNDIALS CVODE: BDF, located
+ * state events and stop times for time events. With the default (tuned) kernels the Newton
+ * systems are solved by a direct solver that factors only the coupled block of the Newton
+ * matrix (below), with the model's Jacobian when it has one and difference quotients
+ * otherwise, the vector arithmetic and the error weights are this library's, and the driver
+ * locates state events itself on CVODE's interpolating polynomial (root_locate.c);
+ * ATD_CVODE_STOCK uses SUNDIALS' own dense solver, difference-quotient Jacobian, vectors and
+ * root finding instead. With
  * opts.fixed_step_s > 0 atd_simulate hands the run to the fixed-step mode (fixed_step.c).
  * This file and cvode_vector.c are the only ones that include SUNDIALS.
  *
@@ -18,14 +20,20 @@
  *    Otherwise CVODE takes one internal step (CV_ONE_STEP) with its stop time at
  *    min(te, t_end).
  * 3. Output times that the step passed are sampled from CVODE's interpolating polynomial
- *    (CVodeGetDky), so CVODE checks the event indicators once per step. (In CV_NORMAL mode it
- *    also evaluates them at every output time, which cost more than the steps themselves
- *    with 10 ms rows.) After each such sample the model is asked for its next time event
- *    again: a model may announce one only then, and if it lies inside the step already taken
- *    CVODE is restarted at the sample time from the interpolated state, exactly as if the
- *    step had ended there.
- * 4. CV_ROOT_RETURN at t_r: the samples before t_r come first; CVODE's root information (+1
- *    upward, -1 downward) goes to event_update. Where an indicator that fired is still
+ *    (CVodeGetDky), so the event indicators are checked once per step. (In CV_NORMAL mode
+ *    CVODE also evaluates them at every output time, which cost more than the steps
+ *    themselves with 10 ms rows.) After each such sample the model is asked for its next time
+ *    event again: a row callback may have changed what the model announces, and if the event
+ *    lies inside the step already taken CVODE is restarted at the sample time from the
+ *    interpolated state, exactly as if the step had ended there. Without a row callback
+ *    nothing runs between the samples, the answer cannot change, and the output times only
+ *    move on.
+ * 4. A state event: with the tuned kernels the driver evaluates the indicators at the end of
+ *    every step and, when one has crossed zero since the last accepted point, brackets the
+ *    crossing on CVODE's polynomial with CVODE's own rules and tolerance (roots_check
+ *    below); with the stock kernels CVODE does the same and returns CV_ROOT_RETURN. At the
+ *    crossing t_r the samples before t_r come first; the root information (+1 upward, -1
+ *    downward) goes to event_update. Where an indicator that fired is still
  *    exactly zero at t_r, the event moves forward by a few round-off units, to where it has
  *    its new sign (settle_root). A PRE_EVENT row is emitted before the update
  *    and a POST_EVENT row after it. When the time event te falls in the same instant, it is
@@ -36,8 +44,9 @@
  * 5. After every event CVODE is restarted with CVodeReInit at the event time and the
  *    possibly changed x: a mode change makes the right-hand side discontinuous, so the
  *    Nordsieck history must not be carried across it, even when x itself did not change.
- * 6. Re-detection: after CVodeReInit CVODE evaluates the indicators at the restart time and
- *    deactivates those that are exactly zero until they move away from zero. A model that
+ * 6. Re-detection: after a restart the indicators are evaluated at the restart time, and
+ *    those that are exactly zero take part only once they have moved away from zero (CVODE
+ *    masks them in the same way). A model that
  *    places x exactly on the switching surface at an event (a clutch that locks sets the
  *    slip to 0) is therefore not woken again at the same instant. An indicator left a hair
  *    beyond zero may fire again within a few round-off units; every event update at one
