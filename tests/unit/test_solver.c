@@ -126,13 +126,25 @@ static atd_model decay_model(decay *d, atd_ctx *ctx)
                        .state_names = decay_names, .x_nominal = decay_nominal, .ctx = ctx};
 }
 
+/* The event tests run with both CVODE paths: the tuned kernels, where the driver locates
+ * state events itself, and SUNDIALS' stock kernels with CVODE's own root finding. */
+static atd_cvode_kernels kernels_under_test = ATD_CVODE_TUNED;
+
+/* The defaults, with the kernels under test. */
+static atd_solver_opts default_opts(void)
+{
+    atd_solver_opts o;
+    atd_solver_opts_default(&o);
+    o.kernels = kernels_under_test;
+    return o;
+}
+
 /* The analytic comparisons below ask for 1e-6 or better, so the toy models (nominal
  * magnitudes of 1) run at rtol = atol = 1e-8 rather than at the defaults, which are scaled
  * for the driveline's states. */
 static atd_solver_opts analytic_opts(void)
 {
-    atd_solver_opts o;
-    atd_solver_opts_default(&o);
+    atd_solver_opts o = default_opts();
     o.rtol = 1e-8;
     o.atol = 1e-8;
     return o;
@@ -298,8 +310,7 @@ static void test_ball(atd_ctx *ctx)
     size_t n = ball_bounce_times(&b, BALL_T_END_S, times, 16);
     ATD_CHECK(n == 5);
     /* Bounce times to 1e-8 s need states to about 1e-9: tighter than the defaults. */
-    atd_solver_opts tight;
-    atd_solver_opts_default(&tight);
+    atd_solver_opts tight = default_opts();
     tight.rtol = 1e-10;
     tight.atol = 1e-10;
     atd_solver_stats st;
@@ -354,8 +365,7 @@ static void test_ball(atd_ctx *ctx)
     /* max_events bounds the run. */
     ball b3 = {.g_m_s2 = 9.80665, .e = 0.7312, .clamp = 1};
     atd_model m3 = ball_model(&b3, ctx);
-    atd_solver_opts o;
-    atd_solver_opts_default(&o);
+    atd_solver_opts o = default_opts();
     o.max_events = 3;
     x[0] = BALL_H0_M;
     x[1] = 0.0;
@@ -743,7 +753,8 @@ static void test_chattering(atd_ctx *ctx)
                    .state_names = relay_names, .ctx = ctx};
     double x[1] = {0.0};
     atd_solver_stats st;
-    ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, 3.0, 0.5, x, NULL, NULL, NULL, &st),
+    const atd_solver_opts o = default_opts();
+    ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, 3.0, 0.5, x, &o, NULL, NULL, &st),
                      ATD_ERR_EVENTS);
     const char *msg = atd_ctx_message(ctx);
     ATD_CHECK(contains(msg, "chatters"));
@@ -1005,6 +1016,13 @@ int main(void)
     test_failures(ctx);
     test_cancel(ctx);
     test_invalid(ctx);
+    /* The event tests again on the stock path (CVODE's root finding). */
+    kernels_under_test = ATD_CVODE_STOCK;
+    test_ball(ctx);
+    test_time_event(ctx);
+    test_coincident_events(ctx);
+    test_friction(ctx);
+    test_chattering(ctx);
     atd_ctx_destroy(ctx);
     ATD_TEST_END();
 }
