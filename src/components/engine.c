@@ -59,6 +59,19 @@
 /* Hendricks' regressions take speed in krpm and pressure in bar. */
 #define KRPM (1000.0 * ATD_RPM)
 
+/* max and min of two finite numbers. The right-hand side calls them about a dozen times;
+ * the library's fmax and fmin are calls (they must handle NaN), these compile to one
+ * instruction. The arguments here are never NaN: states and inputs are checked finite. */
+static inline double max2(double a, double b)
+{
+    return a > b ? a : b;
+}
+
+static inline double min2(double a, double b)
+{
+    return a < b ? a : b;
+}
+
 void atd_engine_params_default(atd_engine_params *p)
 {
     p->ambient_pressure_Pa = 101325.0;
@@ -356,7 +369,7 @@ static port_flow port_air(const atd_engine_params *p, double w, double p_m)
     port_flow f;
     double n = w * (1.0 / KRPM);
     double eta_speed = p->vol_eff_e0 + (p->vol_eff_e1 + p->vol_eff_e2 * n) * n;
-    double swept = p->displacement_m3 * fmax(w, 0.0) * (1.0 / (4.0 * ATD_PI));
+    double swept = p->displacement_m3 * max2(w, 0.0) * (1.0 / (4.0 * ATD_PI));
     double rho_m = p_m / (p->gas_constant_J_kgK * p->manifold_temperature_K);
     double ideal = eta_speed * rho_m * swept;
     f.p_ex_Pa = p->ambient_pressure_Pa + p->exhaust_backpressure_coeff * ideal * ideal;
@@ -369,7 +382,7 @@ static port_flow port_air(const atd_engine_params *p, double w, double p_m)
                            exp(log(f.p_ex_Pa / p_m) / p->residual_exponent)) /
                           (p->compression_ratio - 1.0);
         /* Below about 0.05 bar the residual gas would fill the whole cylinder: no fresh air. */
-        f.eta_v = fmax(0.0, eta_speed * residual);
+        f.eta_v = max2(0.0, eta_speed * residual);
     }
     f.mdot_kg_s = f.eta_v * rho_m * swept;
     return f;
@@ -389,17 +402,17 @@ static film_coeffs film(const atd_engine_params *p, double w, double p_m)
     film_coeffs c;
     double n = w * (1.0 / KRPM);
     double pb = p_m * (1.0 / ATD_BAR);
-    c.fraction = fmin(fmax(-0.277 * pb - 0.055 * n + 0.68, 0.0), p->film_fraction_max);
+    c.fraction = min2(max2(-0.277 * pb - 0.055 * n + 0.68, 0.0), p->film_fraction_max);
     double dp = pb - 0.825;
     double tau = 1.35 * (-0.672 * n + 1.68) * dp * dp + (-0.06 * n + 0.15) + 0.56;
-    c.tau_s = p->film_tau_scale * fmin(fmax(tau, p->film_tau_min_s), p->film_tau_max_s);
+    c.tau_s = p->film_tau_scale * min2(max2(tau, p->film_tau_min_s), p->film_tau_max_s);
     return c;
 }
 
 /* One crank revolution plus one firing interval (Hendricks' induction-to-power delay). */
 static double torque_delay(const atd_engine_params *p, double w)
 {
-    return 2.0 * ATD_PI / fmax(w, p->min_speed_rad_s) * (1.0 + 1.0 / (double)p->cylinders);
+    return 2.0 * ATD_PI / max2(w, p->min_speed_rad_s) * (1.0 + 1.0 / (double)p->cylinders);
 }
 
 /* Injector command: the film-compensating inverse of the wall-wetting model, so that the
@@ -412,7 +425,7 @@ static double injection(const atd_engine_params *p, int fuel_cut, double mdot_ap
         return 0.0;
     }
     double demand = mdot_ap / (p->lambda_ref * p->stoich_afr) - m_ff / fc.tau_s;
-    return fmax(0.0, demand / (1.0 - fc.fraction));
+    return max2(0.0, demand / (1.0 - fc.fraction));
 }
 
 /* ---- Torque --------------------------------------------------------------------------- */
@@ -422,13 +435,13 @@ static double injection(const atd_engine_params *p, int fuel_cut, double mdot_ap
 static double indicated_efficiency(const atd_engine_params *p, double w, double p_m,
                                    double lambda)
 {
-    double n = fmax(w, p->min_speed_rad_s) * (1.0 / KRPM);
+    double n = max2(w, p->min_speed_rad_s) * (1.0 / KRPM);
     double pb = p_m * (1.0 / ATD_BAR);
-    double lam = fmin(lambda, p->lambda_efficiency_cap);
+    double lam = min2(lambda, p->lambda_efficiency_cap);
     double eta_n = 0.558 * (1.0 - 0.392 * exp(-0.36 * log(n))); /* n^-0.36, cheaper than pow */
     double eta_p = 0.9301 + 0.2154 * pb - 0.1657 * pb * pb;
     double eta_l = -1.299 + 3.599 * lam - 1.332 * lam * lam;
-    return fmax(0.0, p->efficiency_scale * eta_n * eta_p * eta_l);
+    return max2(0.0, p->efficiency_scale * eta_n * eta_p * eta_l);
 }
 
 static double fmep_Pa(const atd_engine_params *p, double w)
@@ -467,7 +480,7 @@ static double isc_valve(const atd_engine_params *p, atd_isc_mode mode, double w,
         return p->dashpot_valve;
     case ATD_ISC_FROZEN:
     default:
-        return fmin(fmax(u_i, 0.0), 1.0);
+        return min2(max2(u_i, 0.0), 1.0);
     }
 }
 
@@ -512,7 +525,7 @@ void atd_engine_derivatives(const atd_engine *eng, const atd_engine_modes *m, do
     double t_ind = 0.0;
     if (!m->misfire && lag > 0.0) {
         double eta_i = indicated_efficiency(p, w_rad_s, p_m, lambda);
-        t_ind = p->fuel_lhv_J_kg * eta_i * lag / fmax(w_rad_s, p->min_speed_rad_s);
+        t_ind = p->fuel_lhv_J_kg * eta_i * lag / max2(w_rad_s, p->min_speed_rad_s);
     }
     double t_loss = (fmep_Pa(p, w_rad_s) + pf.p_ex_Pa - p_m) * p->displacement_m3 *
                     (1.0 / (4.0 * ATD_PI));
