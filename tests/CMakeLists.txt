@@ -14,6 +14,10 @@ foreach(src ${ATD_UNIT_TESTS})
   set_tests_properties(${name} PROPERTIES WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endforeach()
 
+# test_noalloc counts every allocation the library's code makes (see the file).
+target_link_options(test_noalloc PRIVATE -Wl,--wrap=malloc -Wl,--wrap=calloc
+                    -Wl,--wrap=realloc)
+
 # Command-line tests: shell scripts in tests/regression, given the CLI and the source tree.
 file(GLOB ATD_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/regression/*.sh)
 foreach(script ${ATD_CLI_TESTS})
