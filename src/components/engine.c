@@ -59,9 +59,11 @@
 /* Hendricks' regressions take speed in krpm and pressure in bar. */
 #define KRPM (1000.0 * ATD_RPM)
 
-/* max and min of two finite numbers. The right-hand side calls them about a dozen times;
- * the library's fmax and fmin are calls (they must handle NaN), these compile to one
- * instruction. The arguments here are never NaN: states and inputs are checked finite. */
+/* max and min of two numbers. The right-hand side calls them about a dozen times; the
+ * library's fmax and fmin are calls (they must treat NaN specially), these compile to one
+ * instruction. They differ from fmax and fmin only for NaN, which here can only come from a
+ * non-finite solver trial state; it then reaches the derivatives either way, and the solvers
+ * reject a non-finite derivative. */
 static inline double max2(double a, double b)
 {
     return a > b ? a : b;

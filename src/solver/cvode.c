@@ -30,8 +30,8 @@
  *    move on.
  * 4. A state event: with the tuned kernels the driver evaluates the indicators at the end of
  *    every step and, when one has crossed zero since the last accepted point, brackets the
- *    crossing on CVODE's polynomial with CVODE's own rules and tolerance (roots_check
- *    below); with the stock kernels CVODE does the same and returns CV_ROOT_RETURN. At the
+ *    crossing on CVODE's polynomial after CVODE's rules and with its tolerance
+ *    (roots_check below); with the stock kernels CVODE does the same and returns CV_ROOT_RETURN. At the
  *    crossing t_r the samples before t_r come first; the root information (+1 upward, -1
  *    downward) goes to event_update. Where an indicator that fired is still
  *    exactly zero at t_r, the event moves forward by a few round-off units, to where it has
@@ -691,8 +691,8 @@ static int cv_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *data)
 }
 
 /* The error weights 1/(rtol |y_i| + atol nominal_i), CVODE's own for the same tolerances
- * (cvEwtSetSV), in one pass instead of five vector operations per step. A weight that would
- * not be positive and finite fails, as in CVODE. */
+ * (cvEwtSetSV), in one pass instead of five vector operations per step. A tolerance that is
+ * not positive fails, as in CVODE. */
 static int cv_error_weights(N_Vector y, N_Vector ewt, void *data)
 {
     const atd_cv_run *r = data;
@@ -841,12 +841,17 @@ static int emit(atd_cv_run *r, double t, const double *x, atd_row_kind kind)
  *
  * CVODE's root finding checks the indicators after every step in its own code; the driver
  * does the same check instead and locates a crossing with root_locate.c on CVODE's
- * interpolating polynomial (CVodeGetDky), with CVODE's rules: an indicator that is exactly
- * zero at a restart has no sign until it moves away from zero (no event), one that reaches
- * exactly zero from a known sign has crossed, the bracket closes to 100 units of round-off of
- * |t| + |h|, and its right end is the event time. The indicators are evaluated as often as
- * CVODE evaluates them (once per step, a few times per event), but the bookkeeping between
- * the evaluations runs in the library instead of SUNDIALS. */
+ * interpolating polynomial (CVodeGetDky), after CVODE's rules (cvRcheck1, cvRcheck3,
+ * cvRootfind): an indicator that is exactly zero at a restart has no sign; it takes the sign
+ * it has a tenth of the first step later, or, if it is still zero there, its first non-zero
+ * sign at a step end, without an event. One that reaches exactly zero from a known sign has
+ * crossed. The bracket closes to 100 units of round-off of |t| + |h| (CVODE's tolerance), an
+ * exact zero at a trial time ends it, and its right end is the event time. The secant
+ * trials differ in one detail: one near an end of the bracket is moved one tolerance inside,
+ * not a fraction of the bracket, which closes the bracket in fewer evaluations; event times
+ * therefore agree with CVODE's to round-off, not to the bit. The indicators are evaluated as
+ * often as CVODE evaluates them (once per step, a few times per event), but the
+ * bookkeeping between the evaluations runs in the library instead of SUNDIALS. */
 
 /* The indicators at (t, x) into g; a failure or a non-finite value fails the run. */
 static int indicators_at(atd_cv_run *r, double t, const double *x, double *g)
@@ -902,7 +907,26 @@ static int roots_check(atd_cv_run *r, double tret, int *found, double *troot)
     if (!r->own_roots) {
         return ATD_OK;
     }
-    int status = indicators_at(r, tret, N_VGetArrayPointer(r->xv), r->ghi);
+    double h = 0.0;
+    int flag = CVodeGetLastStep(r->mem, &h);
+    if (flag != CV_SUCCESS) {
+        return fail_cvode(r, "CVodeGetLastStep", flag, tret);
+    }
+    int status = ATD_OK;
+    if (r->rs.wake_pending) {
+        /* The first step after a restart with indicators at zero: their signs a tenth of
+         * the step later (CVODE's cvRcheck1 looks there too). */
+        double tol = 100.0 * DBL_EPSILON * (fabs(r->t_lo) + fabs(h));
+        double tplus = r->t_lo + fmax(tol / fabs(h), 0.1) * h;
+        if (tplus < tret) {
+            status = indicators_inside(r, tplus, r->gi);
+            if (status != ATD_OK) {
+                return status;
+            }
+            atd_root_wake(&r->rs, r->glo, r->gi);
+        }
+    }
+    status = indicators_at(r, tret, N_VGetArrayPointer(r->xv), r->ghi);
     if (status != ATD_OK) {
         return status;
     }
@@ -914,12 +938,9 @@ static int roots_check(atd_cv_run *r, double tret, int *found, double *troot)
         r->t_lo = tret;
         return ATD_OK;
     }
-    double h = 0.0;
-    int flag = CVodeGetLastStep(r->mem, &h);
-    if (flag != CV_SUCCESS) {
-        return fail_cvode(r, "CVodeGetLastStep", flag, tret);
-    }
     double tol = 100.0 * DBL_EPSILON * (fabs(tret) + fabs(h));
+    /* at_last is not needed: the caller interpolates the state at the crossing again, after
+     * the samples before it (which reuse r->xs). */
     int at_last = 0;
     status = atd_root_locate(&r->rs, r->t_lo, tret, tol, r->glo, r->ghi, r->gi,
                              indicators_inside, r, troot, r->roots, &at_last);
@@ -1122,7 +1143,8 @@ static int sample_step(atd_cv_run *r, double tret, double *t, int *restarted)
         /* Nobody reads the samples, and nothing runs between them that could change the
          * model: its next time event, asked before the step, is still the same (the first
          * one strictly after the step's start lies at or beyond its end). The output times
-         * only move on. */
+         * only move on. (A cancel flag is seen before the next step, so a cancelled run
+         * without rows stops at the end of the step it is in.) */
         while (r->t_out < tret - same_instant_tol(tret)) {
             r->steps_since_row = 0;
             next_output_time(r);

@@ -24,8 +24,9 @@
  * 4. Otherwise the sub-step is accepted: samples inside it from the interpolant, then t and
  *    x move to the target. A time event there is handled as in 1.
  * An indicator that is exactly zero has no sign. It keeps its reference sign; right after an
- * event, an indicator that is zero takes the sign of its first non-zero value without an
- * event (CVODE masks indicators that are zero at a restart in the same way). The limits on
+ * event, an indicator that is zero takes the sign it has a tenth of the first sub-step later
+ * (on the interpolant), or else the sign of its first non-zero value at a sub-step end,
+ * without an event (CVODE treats indicators that are zero at a restart in the same way). The limits on
  * events per instant and per run are the CVODE driver's.
  *
  * Accuracy: RK4 and the Hermite interpolant are of fourth order in h, so samples and event
@@ -603,6 +604,13 @@ int atd_fixed_step(atd_fixed *f)
         }
         double tb = fmin(t_grid, te);
         status = rk4(f, tb - t, te <= t_grid);
+        if (status == ATD_OK && m->ng > 0 && f->rs.wake_pending) {
+            /* The first sub-step after a restart with indicators at zero: their signs a
+             * tenth of the sub-step later, as in the CVODE driver. */
+            f->tb = tb;
+            status = indicators_inside(f, t + 0.1 * (tb - t), f->gi);
+            atd_root_wake(&f->rs, f->g, f->gi);
+        }
         if (status != ATD_OK) {
             return status;
         }

@@ -19,10 +19,25 @@ void atd_root_reset(atd_root_search *s, const double *g)
         s->sref[i] = sign(g[i]);
         s->n_unsigned += s->sref[i] == 0;
     }
+    s->wake_pending = s->n_unsigned > 0;
+}
+
+void atd_root_wake(atd_root_search *s, double *glo, const double *gplus)
+{
+    s->wake_pending = 0;
+    s->n_unsigned = 0;
+    for (size_t i = 0; i < s->ng; i++) {
+        if (s->sref[i] == 0 && gplus[i] != 0.0) {
+            s->sref[i] = sign(gplus[i]);
+            glo[i] = gplus[i];
+        }
+        s->n_unsigned += s->sref[i] == 0;
+    }
 }
 
 void atd_root_adopt(atd_root_search *s, const double *g)
 {
+    s->wake_pending = 0;
     if (s->n_unsigned == 0) {
         return;
     }
@@ -42,6 +57,16 @@ static int crossed_one(const atd_root_search *s, size_t i, double g)
 
 /* Without early exit or branches: this runs after every step, and the answer is almost
  * always no. */
+/* Whether some indicator has the opposite sign of its reference in g (zeros aside). */
+static int strictly_crossed(const atd_root_search *s, const double *g)
+{
+    int any = 0;
+    for (size_t i = 0; i < s->ng; i++) {
+        any |= (double)s->sref[i] * g[i] < 0.0;
+    }
+    return any;
+}
+
 int atd_root_crossed(const atd_root_search *s, const double *g)
 {
     int any = 0;
@@ -64,12 +89,13 @@ int atd_root_locate(const atd_root_search *s, double tlo, double thi, double tol
     while (thi - tlo > tol) {
         /* Illinois: a side kept twice halves the weight of its stale end. */
         alpha = side_prev == side ? (side == 2 ? alpha * 2.0 : alpha * 0.5) : 1.0;
-        /* The secant step on the crossed indicator that is closest to its zero. */
+        /* The secant step on the crossed indicator whose zero lies earliest (CVODE's choice:
+         * the largest |ghi / (ghi - glo)|). */
         double frac_max = -1.0;
         size_t imax = 0;
         for (size_t i = 0; i < ng; i++) {
             if (crossed_one(s, i, ghi[i])) {
-                double d = ghi[i] - alpha * glo[i];
+                double d = ghi[i] - glo[i];
                 double frac = d != 0.0 ? fabs(ghi[i] / d) : 0.0;
                 if (frac > frac_max) {
                     frac_max = frac;
@@ -104,6 +130,10 @@ int atd_root_locate(const atd_root_search *s, double tlo, double thi, double tol
             memcpy(ghi, gi, ng * sizeof *ghi);
             *at_last = 1;
             side = 1;
+            if (!strictly_crossed(s, gi)) {
+                /* Only exact zeros at the trial: the root is there (as in CVODE). */
+                break;
+            }
         } else {
             tlo = tmid;
             memcpy(glo, gi, ng * sizeof *glo);

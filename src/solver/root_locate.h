@@ -20,12 +20,22 @@ typedef struct atd_root_search {
      * the opposite sign has. */
     int zero_is_crossing;
     size_t n_unsigned; /* indicators without a reference sign */
+    /* Set by a reset that left indicators without a sign: the solver should look at them a
+     * little after the restart, inside the first step (atd_root_wake). */
+    int wake_pending;
 } atd_root_search;
 
 /* Reference signs from fresh values g (a restart). */
 void atd_root_reset(atd_root_search *s, const double *g);
-/* Indicators without a reference sign take the sign of g, the others keep theirs. */
+/* Indicators without a reference sign take the sign of g, the others keep theirs (an
+ * accepted step end). */
 void atd_root_adopt(atd_root_search *s, const double *g);
+/* CVODE's look just after a restart (cvRcheck1): the indicators that had no sign take the
+ * sign of their values gplus at a time a tenth of the first step after the restart, where
+ * those are non-zero, and glo (the values the step starts from) takes those values; so an
+ * indicator that is zero at a restart, leaves zero and comes back within the first step
+ * is not missed. Clears wake_pending. */
+void atd_root_wake(atd_root_search *s, double *glo, const double *gplus);
 /* Whether some indicator with a reference sign has crossed in g. */
 int atd_root_crossed(const atd_root_search *s, const double *g);
 

@@ -5,8 +5,8 @@
  * (library vector arithmetic, structured linear solver, the driveline's own Jacobian, the
  * driver's own event location) agree with SUNDIALS' stock kernels (CVODE's root finding
  * among them) to 1e-6 at rtol = atol = 1e-10, where the integration error no longer hides
- * a difference; and the driveline's Jacobian equals plain difference quotients of its
- * derivatives.
+ * a difference, and the stock path at the default settings meets the 1e-4 as well; and the
+ * driveline's Jacobian equals plain difference quotients of its derivatives.
  *
  * One kind of event is compared by number only: flow reversals in neutral. There the free
  * turbine and the torus flow oscillate about zero flow (period about 2.4 s) with an amplitude
@@ -196,15 +196,17 @@ static void test_scenario(atd_ctx *ctx, const char *name)
         fprintf(stderr, "%s\n", atd_ctx_message(ctx));
         return;
     }
-    static watch w_def, w_tight, w_stock;
-    atd_run_result r_def, r_tight, r_stock;
-    atd_scenario tight = *s, stock = *s;
+    static watch w_def, w_tight, w_stock, w_stock_def;
+    atd_run_result r_def, r_tight, r_stock, r_stock_def;
+    atd_scenario tight = *s, stock = *s, stock_def = *s;
     tight.solver.rtol = tight.solver.atol = 1e-10;
     stock.solver.rtol = stock.solver.atol = 1e-10;
     stock.solver.kernels = ATD_CVODE_STOCK;
+    stock_def.solver.kernels = ATD_CVODE_STOCK;
     int ok = run(ctx, s, &w_def, &r_def) == ATD_OK;
     ok = run(ctx, &tight, &w_tight, &r_tight) == ATD_OK && ok;
     ok = run(ctx, &stock, &w_stock, &r_stock) == ATD_OK && ok;
+    ok = run(ctx, &stock_def, &w_stock_def, &r_stock_def) == ATD_OK && ok;
     ATD_CHECK(ok);
     if (ok) {
         printf("%s: %ld steps at the default tolerances, %ld at 1e-10; energy residual "
@@ -213,6 +215,9 @@ static void test_scenario(atd_ctx *ctx, const char *name)
         ATD_CHECK(residual(&r_def) <= 1e-6 && residual(&r_tight) <= 1e-6);
         compare("default vs rtol 1e-10:", &w_def, &r_def, &w_tight, &r_tight, 1e-4);
         compare("tuned vs stock, both 1e-10:", &w_tight, &r_tight, &w_stock, &r_stock, 1e-6);
+        /* The stock path at the default settings meets the same requirement. */
+        compare("stock default vs rtol 1e-10:", &w_stock_def, &r_stock_def, &w_tight, &r_tight,
+                1e-4);
     }
     atd_scenario_destroy(s);
 }

@@ -321,6 +321,63 @@ static void test_ball(atd_ctx *ctx)
     free(rec);
 }
 
+/* ---- an indicator that starts at zero and comes back within the first step ------------- */
+
+/* g = t (w - t) with w inside the first step (h = 1 ms): zero at the start, positive, back
+ * through zero at w. The mode looks a tenth of the step in, so it sees the indicator leave
+ * zero upwards and locates its return (test_solver.c checks the CVODE paths alike). */
+typedef struct zero_start {
+    double w_s;
+    int n_events, dir;
+    double t_event;
+} zero_start;
+
+static int zs_derivatives(void *self, double t, const double *x, double *dxdt)
+{
+    (void)self;
+    (void)t;
+    dxdt[0] = -x[0];
+    return 0;
+}
+
+static int zs_indicators(void *self, double t, const double *x, double *g)
+{
+    const zero_start *z = self;
+    (void)x;
+    g[0] = t * (z->w_s - t);
+    return 0;
+}
+
+static int zs_update(void *self, double t, double *x, const int *roots, int *changed)
+{
+    zero_start *z = self;
+    (void)x;
+    *changed = 0;
+    if (roots != NULL && roots[0] != 0) {
+        z->n_events++;
+        z->dir = roots[0];
+        z->t_event = t;
+    }
+    return 0;
+}
+
+static const atd_model_ops zs_ops = {
+    .derivatives = zs_derivatives,
+    .event_indicators = zs_indicators,
+    .event_update = zs_update,
+};
+
+static void test_zero_start(atd_ctx *ctx)
+{
+    zero_start z = {.w_s = 0.6e-3};
+    atd_model m = {.self = &z, .ops = &zs_ops, .nx = 1, .ng = 1, .ctx = ctx};
+    double x[1] = {1.0};
+    ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.0, 0.01, 0.01, x, NULL, NULL, NULL, NULL),
+                     ATD_OK);
+    ATD_CHECK(z.n_events == 1 && z.dir == -1);
+    ATD_CHECK_CLOSE(z.t_event, 0.6e-3, 0.0, 1e-12);
+}
+
 /* ---- input steps at time events, chattering ------------------------------------------- */
 
 typedef struct stepped {
@@ -611,6 +668,7 @@ int main(void)
     test_decay(ctx);
     test_ball(ctx);
     test_time_events(ctx);
+    test_zero_start(ctx);
     test_cli();
     static const char *const paper[] = {"fig04_rig_lockup", "fig04_rig_open",
                                         "fig07_accel_lockup", "fig07_accel_no_lockup",

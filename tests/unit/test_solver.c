@@ -691,6 +691,71 @@ static void test_friction(atd_ctx *ctx)
     free(rec);
 }
 
+/* ---- 4b. an indicator that starts at zero and comes back within the first step ----------- */
+
+/* g = t (w - t): exactly zero at the start, positive, back through zero at t = w. With the
+ * first step forced to 1 s, beyond w, the crossing lies inside the first step; the solver must
+ * see that the indicator left zero upwards and report it. Both paths look a tenth of the first
+ * step in (CVODE's rule), so w > 0.1 s: a return before that stays unseen on either. */
+typedef struct dip {
+    double w_s;
+    int n_events;
+    double t_event;
+    int dir;
+} dip;
+
+/* A constant state: the forced first step passes the error test as it is. */
+static int dip_derivatives(void *self, double t, const double *x, double *dxdt)
+{
+    (void)self;
+    (void)t;
+    (void)x;
+    dxdt[0] = 0.0;
+    return 0;
+}
+
+static int dip_indicators(void *self, double t, const double *x, double *g)
+{
+    const dip *d = self;
+    (void)x;
+    g[0] = t * (d->w_s - t);
+    return 0;
+}
+
+static int dip_update(void *self, double t, double *x, const int *roots, int *changed)
+{
+    dip *d = self;
+    (void)x;
+    *changed = 0;
+    if (roots != NULL && roots[0] != 0) {
+        d->n_events++;
+        d->t_event = t;
+        d->dir = roots[0];
+    }
+    return 0;
+}
+
+static const atd_model_ops dip_ops = {
+    .derivatives = dip_derivatives,
+    .event_indicators = dip_indicators,
+    .event_update = dip_update,
+};
+
+static void test_zero_start(atd_ctx *ctx)
+{
+    static const double widths[] = {0.5, 0.3, 0.15};
+    for (size_t k = 0; k < sizeof widths / sizeof widths[0]; k++) {
+        dip d = {.w_s = widths[k]};
+        atd_model m = {.self = &d, .ops = &dip_ops, .nx = 1, .ng = 1, .ctx = ctx};
+        atd_solver_opts o = analytic_opts();
+        o.initial_step_s = 1.0;
+        double x[1] = {1.0};
+        ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, 2.0, 2.0, x, &o, NULL, NULL, NULL), ATD_OK);
+        ATD_CHECK(d.n_events == 1 && d.dir == -1);
+        ATD_CHECK_CLOSE(d.t_event, widths[k], 1e-12, 0.0);
+    }
+}
+
 /* ---- 5. chattering: a relay that switches at the same instant without end --------------- */
 
 typedef struct relay {
@@ -1012,6 +1077,7 @@ int main(void)
     test_time_event(ctx);
     test_coincident_events(ctx);
     test_friction(ctx);
+    test_zero_start(ctx);
     test_chattering(ctx);
     test_failures(ctx);
     test_cancel(ctx);
@@ -1022,6 +1088,7 @@ int main(void)
     test_time_event(ctx);
     test_coincident_events(ctx);
     test_friction(ctx);
+    test_zero_start(ctx);
     test_chattering(ctx);
     atd_ctx_destroy(ctx);
     ATD_TEST_END();
