@@ -1066,6 +1066,17 @@ static void test_invalid(atd_ctx *ctx)
     ATD_CHECK(atd_ctx_status(ctx) == ATD_OK);
 }
 
+/* The tests of event handling, run on both CVODE paths. */
+static void test_events(atd_ctx *ctx)
+{
+    test_ball(ctx);
+    test_time_event(ctx);
+    test_coincident_events(ctx);
+    test_friction(ctx);
+    test_zero_start(ctx);
+    test_chattering(ctx);
+}
+
 int main(void)
 {
     atd_ctx *ctx = atd_ctx_create();
@@ -1073,23 +1084,13 @@ int main(void)
         return 1;
     }
     test_decay(ctx);
-    test_ball(ctx);
-    test_time_event(ctx);
-    test_coincident_events(ctx);
-    test_friction(ctx);
-    test_zero_start(ctx);
-    test_chattering(ctx);
+    test_events(ctx);
     test_failures(ctx);
     test_cancel(ctx);
     test_invalid(ctx);
     /* The event tests again on the stock path (CVODE's root finding). */
     kernels_under_test = ATD_CVODE_STOCK;
-    test_ball(ctx);
-    test_time_event(ctx);
-    test_coincident_events(ctx);
-    test_friction(ctx);
-    test_zero_start(ctx);
-    test_chattering(ctx);
+    test_events(ctx);
     atd_ctx_destroy(ctx);
     ATD_TEST_END();
 }
