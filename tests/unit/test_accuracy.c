@@ -35,9 +35,11 @@ static const char *const mode_names[] = {"stator_held", "flow_mode", "lockup_sta
                                          "turbine_held", "gear", "selector", "fuel_cut"};
 enum { N_MODES = sizeof mode_names / sizeof mode_names[0], MAX_CHANGES = 256 };
 
-/* 100 times the absolute tolerance of the torus flow at the default tolerances
- * (atol 1e-6 times its nominal 0.01 m^3/s). */
-#define RESOLVED_FLOW_M3_S 1e-6
+/* 200 times the absolute tolerance of the torus flow at the default tolerances (atol 1e-6
+ * times its nominal 0.01 m^3/s). The half-cycles of fig11_neutral_coast nearest to it peak at
+ * 3.0e-6 and 1.2e-6 m^3/s (they halve from one to the next), so the count does not hinge on
+ * the last digits of a peak. */
+#define RESOLVED_FLOW_M3_S 2e-6
 
 /* Final values compared, where the scenario has them. */
 static const char *const final_names[] = {"vehicle_speed_m_s", "engine_speed_rad_s",
