@@ -54,13 +54,12 @@ static int rows_col(const rows *r, const char *name)
 {
     size_t ny;
     const atd_var *v = atd_scenario_outputs(r->skind, &ny);
-    for (size_t i = 0; i < ny; i++) {
-        if (strcmp(v[i].name, name) == 0) {
-            return (int)i;
-        }
+    int i = atd_var_find(v, ny, name);
+    if (i < 0) {
+        fprintf(stderr, "no column %s\n", name);
+        exit(1);
     }
-    fprintf(stderr, "no column %s\n", name);
-    exit(1);
+    return i;
 }
 
 static double rows_at(const rows *r, size_t i, const char *name)

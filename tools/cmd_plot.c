@@ -216,10 +216,9 @@ static const atd_var *known_var(const char *name)
     for (int k = 0; k < 2; k++) {
         size_t n;
         const atd_var *v = atd_scenario_outputs(kinds[k], &n);
-        for (size_t i = 0; v != NULL && i < n; i++) {
-            if (strcmp(v[i].name, name) == 0) {
-                return &v[i];
-            }
+        int i = atd_var_find(v, n, name);
+        if (i >= 0) {
+            return &v[i];
         }
     }
     return NULL;

@@ -70,16 +70,6 @@ static void run_usage(FILE *f)
                "Runge-Kutta, step H seconds, events located inside the steps) instead of CVODE.\n");
 }
 
-static int find_column(const atd_var *vars, size_t ny, const char *name)
-{
-    for (size_t i = 0; i < ny; i++) {
-        if (strcmp(vars[i].name, name) == 0) {
-            return (int)i;
-        }
-    }
-    return -1;
-}
-
 static void print_summary(const atd_scenario *sc, const atd_run_result *r, const atd_var *vars,
                           long changes)
 {
@@ -95,7 +85,7 @@ static void print_summary(const atd_scenario *sc, const atd_run_result *r, const
         "lockup_state", "shaft_efficiency"};
     printf("  final:");
     for (size_t i = 0; i < sizeof shown / sizeof shown[0]; i++) {
-        int c = find_column(vars, r->ny, shown[i]);
+        int c = atd_var_find(vars, r->ny, shown[i]);
         if (c >= 0 && c < 64) {
             printf(" %s=%.6g", shown[i], r->final_row[c]);
         }
@@ -170,7 +160,7 @@ static int run_command(int argc, char **argv, int parse_only)
     st.vars = atd_scenario_outputs(sc->kind, &st.ny);
     st.quiet = quiet;
     for (size_t k = 0; k < N_MODE_COLUMNS; k++) {
-        st.mode_index[k] = find_column(st.vars, st.ny, mode_columns[k]);
+        st.mode_index[k] = atd_var_find(st.vars, st.ny, mode_columns[k]);
     }
     /* The handler comes before the temporary output file, so that an interrupt can only
      * end the run through its cleanup. */

@@ -11,6 +11,7 @@
 #include <stddef.h>
 
 #include "atdrive/context.h"
+#include "atdrive/export.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -29,6 +30,9 @@ typedef struct atd_var {
     const char *unit;        /**< unit ("m3/s", "-") */
     const char *description; /**< one line */
 } atd_var;
+
+/** Index of the variable called name among vars[0..n-1] (an output column), or -1. */
+ATD_API int atd_var_find(const atd_var *vars, size_t n, const char *name);
 
 /** One term of the energy audit. */
 typedef struct atd_audit_term {

@@ -56,6 +56,16 @@ int atd_assembly_initial_state(atd_assembly *a, double *x)
     return a->initial_state(a->impl, x);
 }
 
+int atd_var_find(const atd_var *vars, size_t n, const char *name)
+{
+    for (size_t i = 0; vars != NULL && name != NULL && i < n; i++) {
+        if (strcmp(vars[i].name, name) == 0) {
+            return (int)i;
+        }
+    }
+    return -1;
+}
+
 const atd_var *atd_scenario_outputs(atd_scenario_kind kind, size_t *ny)
 {
     return kind == ATD_SCENARIO_RIG ? atd_rig_outputs(ny) : atd_driveline_outputs(ny);

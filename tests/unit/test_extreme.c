@@ -41,12 +41,7 @@ typedef struct watch {
 
 static int column(const watch *w, const char *name)
 {
-    for (size_t i = 0; i < w->ny; i++) {
-        if (strcmp(w->vars[i].name, name) == 0) {
-            return (int)i;
-        }
-    }
-    return -1;
+    return atd_var_find(w->vars, w->ny, name);
 }
 
 static double value(const double *y, int c)

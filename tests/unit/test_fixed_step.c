@@ -541,12 +541,7 @@ typedef struct watch {
 
 static int column(const watch *w, const char *name)
 {
-    for (size_t i = 0; i < w->ny; i++) {
-        if (strcmp(w->vars[i].name, name) == 0) {
-            return (int)i;
-        }
-    }
-    return -1;
+    return atd_var_find(w->vars, w->ny, name);
 }
 
 static int watch_row(void *user, double t, const double *y, size_t ny, atd_row_kind kind)

@@ -17,6 +17,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "atdrive/assembly.h"
 #include "atdrive/io.h"
 #include "atdrive/scenario.h"
 #include "atdrive/status.h"
@@ -820,6 +821,24 @@ static void test_csv(atd_ctx *ctx)
     ATD_CHECK_STATUS(atd_ctx_status(ctx), ATD_ERR_INVALID);
 }
 
+/* The output columns of both assemblies are found by name; unknown names are not. */
+static void test_output_columns(void)
+{
+    size_t ny = 0;
+    const atd_var *v = atd_scenario_outputs(ATD_SCENARIO_DRIVELINE, &ny);
+    ATD_CHECK(v != NULL && ny > 10);
+    for (size_t i = 0; v != NULL && i < ny; i++) {
+        ATD_CHECK(atd_var_find(v, ny, v[i].name) == (int)i);
+    }
+    ATD_CHECK(atd_var_find(v, ny, "flow_m3_s") >= 0);
+    ATD_CHECK(atd_var_find(v, ny, "flow") == -1);
+    ATD_CHECK(atd_var_find(v, ny, NULL) == -1);
+    ATD_CHECK(atd_var_find(NULL, ny, "flow_m3_s") == -1);
+    const atd_var *r = atd_scenario_outputs(ATD_SCENARIO_RIG, &ny);
+    ATD_CHECK(atd_var_find(r, ny, "vehicle_speed_m_s") == -1);
+    ATD_CHECK(atd_var_find(r, ny, "turbine_speed_rad_s") >= 0);
+}
+
 int main(void)
 {
     snprintf(tmp_root, sizeof tmp_root, "/tmp/atd_test_scenario_XXXXXX");
@@ -839,6 +858,7 @@ int main(void)
 
     atd_ctx *ctx = atd_ctx_create();
     test_profiles();
+    test_output_columns();
     test_valid_rig(ctx);
     test_valid_driveline(ctx);
     test_rolling_start(ctx);
