@@ -6,6 +6,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 static int atd_test_passed_;
 static int atd_test_failed_;
@@ -51,6 +52,12 @@ static int atd_test_failed_;
         printf("%d passed, %d failed\n", atd_test_passed_, atd_test_failed_);  \
         return (atd_test_failed_ == 0 && atd_test_passed_ > 0) ? 0 : 1;         \
     } while (0)
+
+/* Whether needle occurs in haystack. */
+static inline int atd_test_contains(const char *haystack, const char *needle)
+{
+    return strstr(haystack, needle) != NULL;
+}
 
 /* The whole file as a NUL-terminated string (malloc'd), or NULL. */
 static inline char *atd_test_read_text(const char *path)

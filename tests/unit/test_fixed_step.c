@@ -17,6 +17,7 @@
 #include "atdrive/scenario.h"
 #include "atdrive/solver.h"
 #include "atdrive/status.h"
+#include "test_models.h"
 #include "test_util.h"
 
 #define MAX_ROWS 8192
@@ -41,11 +42,6 @@ static int record_row(void *user, double t, const double *y, size_t ny, atd_row_
     }
     r->n++;
     return r->stop_after > 0 && r->n >= r->stop_after ? ATD_ERR_IO : 0;
-}
-
-static int contains(const char *haystack, const char *needle)
-{
-    return strstr(haystack, needle) != NULL;
 }
 
 static int no_update(void *self, double t, double *x, const int *roots, int *changed)
@@ -144,16 +140,16 @@ static void test_decay(atd_ctx *ctx)
     x[0] = 1.7;
     ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.0, 1.0, 0.1, x, &o, NULL, NULL, NULL),
                      ATD_ERR_MODEL);
-    ATD_CHECK(contains(atd_ctx_message(ctx), "d(level_m)/dt"));
-    ATD_CHECK(contains(atd_ctx_message(ctx), "0.001 s may be too large"));
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "d(level_m)/dt"));
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "0.001 s may be too large"));
     /* A failing derivative's own message comes first, with the time and the state. */
     d.fail_ctx = ctx;
     x[0] = 1.7;
     ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.0, 1.0, 0.1, x, &o, NULL, NULL, NULL),
                      ATD_ERR_MODEL);
-    ATD_CHECK(contains(atd_ctx_message(ctx), "level sensor lost"));
-    ATD_CHECK(contains(atd_ctx_message(ctx), "model derivatives returned"));
-    ATD_CHECK(contains(atd_ctx_message(ctx), "level_m = "));
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "level sensor lost"));
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "model derivatives returned"));
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "level_m = "));
     d.fail_ctx = NULL;
     d.blow_after_s = INFINITY;
 
@@ -323,54 +319,11 @@ static void test_ball(atd_ctx *ctx)
 
 /* ---- an indicator that starts at zero and comes back within the first step ------------- */
 
-/* g = t (w - t) with w inside the first step (h = 1 ms): zero at the start, positive, back
- * through zero at w. The mode looks a tenth of the step in, so it sees the indicator leave
- * zero upwards and locates its return (test_solver.c checks the CVODE paths alike). */
-typedef struct zero_start {
-    double w_s;
-    int n_events, dir;
-    double t_event;
-} zero_start;
-
-static int zs_derivatives(void *self, double t, const double *x, double *dxdt)
-{
-    (void)self;
-    (void)t;
-    dxdt[0] = -x[0];
-    return 0;
-}
-
-static int zs_indicators(void *self, double t, const double *x, double *g)
-{
-    const zero_start *z = self;
-    (void)x;
-    g[0] = t * (z->w_s - t);
-    return 0;
-}
-
-static int zs_update(void *self, double t, double *x, const int *roots, int *changed)
-{
-    zero_start *z = self;
-    (void)x;
-    *changed = 0;
-    if (roots != NULL && roots[0] != 0) {
-        z->n_events++;
-        z->dir = roots[0];
-        z->t_event = t;
-    }
-    return 0;
-}
-
-static const atd_model_ops zs_ops = {
-    .derivatives = zs_derivatives,
-    .event_indicators = zs_indicators,
-    .event_update = zs_update,
-};
-
+/* The model of test_models.h with w inside the first step (h = 1 ms). */
 static void test_zero_start(atd_ctx *ctx)
 {
     zero_start z = {.w_s = 0.6e-3};
-    atd_model m = {.self = &z, .ops = &zs_ops, .nx = 1, .ng = 1, .ctx = ctx};
+    atd_model m = {.self = &z, .ops = zero_start_ops(), .nx = 1, .ng = 1, .ctx = ctx};
     double x[1] = {1.0};
     ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.0, 0.01, 0.01, x, NULL, NULL, NULL, NULL),
                      ATD_OK);
@@ -439,48 +392,6 @@ static double stepped_exact(const stepped *s, double x0, double t)
     return t <= s->t_off_s ? x : x * exp(-a * (t - s->t_off_s));
 }
 
-/* A relay that switches on the side it is about to leave (test_solver.c): on the surface
- * x = 1 both modes push towards it, so every update causes the next crossing. */
-typedef struct relay {
-    int up;
-} relay;
-
-static int relay_derivatives(void *self, double t, const double *x, double *dxdt)
-{
-    relay *r = self;
-    (void)t;
-    (void)x;
-    dxdt[0] = r->up ? 1.0 : -1.0;
-    return 0;
-}
-
-static int relay_indicators(void *self, double t, const double *x, double *g)
-{
-    (void)self;
-    (void)t;
-    g[0] = x[0] - 1.0;
-    return 0;
-}
-
-static int relay_update(void *self, double t, double *x, const int *roots, int *changed)
-{
-    relay *r = self;
-    (void)t;
-    *changed = 0;
-    if (roots != NULL && roots[0] != 0) {
-        r->up = !r->up;
-        x[0] = r->up ? 1.0 - 1e-15 : 1.0 + 1e-15;
-        *changed = 1;
-    }
-    return 0;
-}
-
-static const atd_model_ops relay_ops = {
-    .derivatives = relay_derivatives,
-    .event_indicators = relay_indicators,
-    .event_update = relay_update,
-};
-
 static void test_time_events(atd_ctx *ctx)
 {
     /* 1.2345 s lies inside a step, 2.5 s on the output grid. */
@@ -511,12 +422,12 @@ static void test_time_events(atd_ctx *ctx)
 
     /* A model that toggles its mode at one instant ends the run there. */
     relay r = {.up = 1};
-    atd_model mr = {.self = &r, .ops = &relay_ops, .nx = 1, .ng = 1, .ctx = ctx};
+    atd_model mr = {.self = &r, .ops = relay_ops(), .nx = 1, .ng = 1, .ctx = ctx};
     x[0] = 0.0;
     ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &mr, 0.0, 3.0, 0.5, x, NULL, NULL, NULL, &st),
                      ATD_ERR_EVENTS);
-    ATD_CHECK(contains(atd_ctx_message(ctx), "max_events_per_instant = 50"));
-    ATD_CHECK(contains(atd_ctx_message(ctx), "t = 1"));
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "max_events_per_instant = 50"));
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "t = 1"));
     ATD_CHECK(st.state_events == 51);
     free(rec);
 }
@@ -647,11 +558,11 @@ static void test_cli(void)
     static char out[16384];
     ATD_CHECK(cli("run " ATD_SOURCE_DIR "/scenarios/fig04_rig_open.cfg --fixed-step 1e-3 --out "
                   ATD_BINARY_DIR "/tests/fixed_step_cli --quiet", out, sizeof out) == 0);
-    ATD_CHECK(contains(out, "5000 steps") && contains(out, "fixed_step_cli/fig04_rig_open.csv"));
+    ATD_CHECK(atd_test_contains(out, "5000 steps") && atd_test_contains(out, "fixed_step_cli/fig04_rig_open.csv"));
     ATD_CHECK(cli("run " ATD_SOURCE_DIR "/scenarios/fig04_rig_open.cfg --fixed-step 0 --out "
                   ATD_BINARY_DIR "/tests/fixed_step_cli", out, sizeof out) == 2);
-    ATD_CHECK(contains(out, "--fixed-step"));
-    ATD_CHECK(cli("run --help", out, sizeof out) == 0 && contains(out, "--fixed-step H"));
+    ATD_CHECK(atd_test_contains(out, "--fixed-step"));
+    ATD_CHECK(cli("run --help", out, sizeof out) == 0 && atd_test_contains(out, "--fixed-step H"));
 }
 
 int main(void)

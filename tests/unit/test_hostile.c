@@ -476,11 +476,6 @@ static void make_input(const hostile_case *c, char *path, size_t len)
     }
 }
 
-static int contains(const char *haystack, const char *needle)
-{
-    return strstr(haystack, needle) != NULL;
-}
-
 static void check_output(const hostile_case *c, const char *cmd, const cli_result *r,
                          const char *input)
 {
@@ -488,15 +483,15 @@ static void check_output(const hostile_case *c, const char *cmd, const cli_resul
     ATD_CHECK(r->status == c->status);
     /* Input errors name the file; output errors, the solver's failure and the control name
      * the output path. */
-    if (c->out == OUT_DIR && c->status != 0 && !contains(c->name, "solver")) {
-        ok &= contains(r->out, input);
-        ATD_CHECK(contains(r->out, input));
-        ok &= contains(r->out, "atdrive: ");
-        ATD_CHECK(contains(r->out, "atdrive: "));
+    if (c->out == OUT_DIR && c->status != 0 && !atd_test_contains(c->name, "solver")) {
+        ok &= atd_test_contains(r->out, input);
+        ATD_CHECK(atd_test_contains(r->out, input));
+        ok &= atd_test_contains(r->out, "atdrive: ");
+        ATD_CHECK(atd_test_contains(r->out, "atdrive: "));
     }
     for (int k = 0; k < 4 && c->needle[k] != NULL; k++) {
-        ok &= contains(r->out, c->needle[k]);
-        ATD_CHECK(contains(r->out, c->needle[k]));
+        ok &= atd_test_contains(r->out, c->needle[k]);
+        ATD_CHECK(atd_test_contains(r->out, c->needle[k]));
     }
     if (!ok) {
         fprintf(stderr, "  case %s (%s): exit %d, expected %d; output:\n%s\n", c->name, cmd,
@@ -550,14 +545,14 @@ static void run_case(const hostile_case *c)
         expected = 0;
     }
     ATD_CHECK(n == expected);
-    ATD_CHECK(!contains(entries, ".partial-"));
-    if (n != expected || contains(entries, ".partial-")) {
+    ATD_CHECK(!atd_test_contains(entries, ".partial-"));
+    if (n != expected || atd_test_contains(entries, ".partial-")) {
         fprintf(stderr, "  case %s: output directory holds %d entries (expected %d): %s\n",
                 c->name, n, expected, entries);
     }
 
     /* `check` judges input files the same way (it writes nothing). */
-    if (c->out == OUT_DIR && c->status == 1 && !contains(c->name, "solver")) {
+    if (c->out == OUT_DIR && c->status == 1 && !atd_test_contains(c->name, "solver")) {
         const char *check_argv[] = {NULL, "check", input, NULL};
         run_cli(check_argv, SETUP_NONE, &r);
         check_output(c, "check", &r, input);
@@ -598,8 +593,8 @@ static void check_param_value(const atd_param_table *t, const atd_param_desc *d,
     const char *msg = atd_ctx_message(ctx);
     char key[160];
     snprintf(key, sizeof key, "%s.%s", t->group, d->key);
-    int ok = s == NULL && atd_ctx_status(ctx) == want_status && contains(msg, path) &&
-             contains(msg, ":6:") && contains(msg, key) && contains(msg, "allowed");
+    int ok = s == NULL && atd_ctx_status(ctx) == want_status && atd_test_contains(msg, path) &&
+             atd_test_contains(msg, ":6:") && atd_test_contains(msg, key) && atd_test_contains(msg, "allowed");
     ATD_CHECK(ok);
     if (!ok) {
         fprintf(stderr, "  %s = %s: status %d (expected %d): %s\n", key, value,
@@ -660,7 +655,7 @@ static int wait_for_partial(const char *dir)
     while (now_s() < end) {
         char entries[1024];
         list_dir(dir, entries, sizeof entries);
-        if (contains(entries, ".partial-")) {
+        if (atd_test_contains(entries, ".partial-")) {
             return 1;
         }
         struct timespec ts = {0, 20 * 1000 * 1000};
@@ -688,11 +683,11 @@ static void interrupt_case(const char *what, const char *const *argv, const char
     double reaction = now_s() - t_sig;
     char entries[1024];
     int n = list_dir(out_dir, entries, sizeof entries);
-    int ok = writing && r.status == 1 && contains(r.out, "interrupted") &&
-             contains(r.out, "no output written") && n == 0 && reaction < 10.0;
+    int ok = writing && r.status == 1 && atd_test_contains(r.out, "interrupted") &&
+             atd_test_contains(r.out, "no output written") && n == 0 && reaction < 10.0;
     ATD_CHECK(r.status == 1);
-    ATD_CHECK(contains(r.out, "interrupted"));
-    ATD_CHECK(contains(r.out, "no output written"));
+    ATD_CHECK(atd_test_contains(r.out, "interrupted"));
+    ATD_CHECK(atd_test_contains(r.out, "no output written"));
     ATD_CHECK(n == 0);
     ATD_CHECK(reaction < 10.0);
     printf("%s: signal %d ended it in %.3f s with status %d; output directory: %d entries\n",

@@ -11,6 +11,7 @@
 #include "atdrive/model.h"
 #include "atdrive/solver.h"
 #include "atdrive/status.h"
+#include "test_models.h"
 #include "test_util.h"
 
 #define MAX_ROWS 4096
@@ -52,11 +53,6 @@ static int record_row(void *user, double t, const double *y, size_t ny, atd_row_
         return r->stop_status;
     }
     return 0;
-}
-
-static int contains(const char *haystack, const char *needle)
-{
-    return strstr(haystack, needle) != NULL;
 }
 
 /* ---- 1. exponential decay x' = -k x ---------------------------------------------------- */
@@ -371,7 +367,7 @@ static void test_ball(atd_ctx *ctx)
     x[1] = 0.0;
     ATD_CHECK_STATUS(atd_simulate(ctx, &m3, 0.0, BALL_T_END_S, 0.1, x, &o, NULL, NULL, NULL),
                      ATD_ERR_EVENTS);
-    ATD_CHECK(contains(atd_ctx_message(ctx), "max_events = 3"));
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "max_events = 3"));
     ATD_CHECK(b3.n_bounces == 3);
     free(rec);
 }
@@ -693,60 +689,13 @@ static void test_friction(atd_ctx *ctx)
 
 /* ---- 4b. an indicator that starts at zero and comes back within the first step ----------- */
 
-/* g = t (w - t): exactly zero at the start, positive, back through zero at t = w. With the
- * first step forced to 1 s, beyond w, the crossing lies inside the first step; the solver must
- * see that the indicator left zero upwards and report it. Both paths look a tenth of the first
- * step in (CVODE's rule), so w > 0.1 s: a return before that stays unseen on either. */
-typedef struct dip {
-    double w_s;
-    int n_events;
-    double t_event;
-    int dir;
-} dip;
-
-/* A constant state: the forced first step passes the error test as it is. */
-static int dip_derivatives(void *self, double t, const double *x, double *dxdt)
-{
-    (void)self;
-    (void)t;
-    (void)x;
-    dxdt[0] = 0.0;
-    return 0;
-}
-
-static int dip_indicators(void *self, double t, const double *x, double *g)
-{
-    const dip *d = self;
-    (void)x;
-    g[0] = t * (d->w_s - t);
-    return 0;
-}
-
-static int dip_update(void *self, double t, double *x, const int *roots, int *changed)
-{
-    dip *d = self;
-    (void)x;
-    *changed = 0;
-    if (roots != NULL && roots[0] != 0) {
-        d->n_events++;
-        d->t_event = t;
-        d->dir = roots[0];
-    }
-    return 0;
-}
-
-static const atd_model_ops dip_ops = {
-    .derivatives = dip_derivatives,
-    .event_indicators = dip_indicators,
-    .event_update = dip_update,
-};
-
+/* The model of test_models.h with the first step forced to 1 s, beyond every w > 0.1 s. */
 static void test_zero_start(atd_ctx *ctx)
 {
     static const double widths[] = {0.5, 0.3, 0.15};
     for (size_t k = 0; k < sizeof widths / sizeof widths[0]; k++) {
-        dip d = {.w_s = widths[k]};
-        atd_model m = {.self = &d, .ops = &dip_ops, .nx = 1, .ng = 1, .ctx = ctx};
+        zero_start d = {.w_s = widths[k]};
+        atd_model m = {.self = &d, .ops = zero_start_ops(), .nx = 1, .ng = 1, .ctx = ctx};
         atd_solver_opts o = analytic_opts();
         o.initial_step_s = 1.0;
         double x[1] = {1.0};
@@ -758,63 +707,12 @@ static void test_zero_start(atd_ctx *ctx)
 
 /* ---- 5. chattering: a relay that switches at the same instant without end --------------- */
 
-typedef struct relay {
-    int up; /* x' = +1 when up, -1 when down */
-} relay;
-
-static int relay_derivatives(void *self, double t, const double *x, double *dxdt)
-{
-    relay *r = self;
-    (void)t;
-    (void)x;
-    dxdt[0] = r->up ? 1.0 : -1.0;
-    return 0;
-}
-
-static int relay_indicators(void *self, double t, const double *x, double *g)
-{
-    (void)self;
-    (void)t;
-    g[0] = x[0] - 1.0;
-    return 0;
-}
-
-/* Switches on the side it is about to leave: above 1 it drives down, below 1 up. On the
- * surface x = 1 the two modes push towards each other (a sliding mode the model does not
- * resolve), so every update causes the next crossing. */
-static int relay_update(void *self, double t, double *x, const int *roots, int *changed)
-{
-    relay *r = self;
-    (void)t;
-    *changed = 0;
-    if (roots != NULL && roots[0] != 0) {
-        r->up = !r->up;
-        /* Leave the state a hair on the far side, as an imprecise root would. */
-        x[0] = r->up ? 1.0 - 1e-15 : 1.0 + 1e-15;
-        *changed = 1;
-    }
-    return 0;
-}
-
-static void relay_mode(void *self, char *buf, size_t len)
-{
-    relay *r = self;
-    snprintf(buf, len, "relay %s", r->up ? "up" : "down");
-}
-
-static const atd_model_ops relay_ops = {
-    .derivatives = relay_derivatives,
-    .event_indicators = relay_indicators,
-    .event_update = relay_update,
-    .describe_mode = relay_mode,
-};
-
 static const char *const relay_names[] = {"level_m"};
 
 static void test_chattering(atd_ctx *ctx)
 {
     relay r = {.up = 1};
-    atd_model m = {.self = &r, .ops = &relay_ops, .nx = 1, .ng = 1,
+    atd_model m = {.self = &r, .ops = relay_ops(), .nx = 1, .ng = 1,
                    .state_names = relay_names, .ctx = ctx};
     double x[1] = {0.0};
     atd_solver_stats st;
@@ -822,11 +720,11 @@ static void test_chattering(atd_ctx *ctx)
     ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, 3.0, 0.5, x, &o, NULL, NULL, &st),
                      ATD_ERR_EVENTS);
     const char *msg = atd_ctx_message(ctx);
-    ATD_CHECK(contains(msg, "chatters"));
-    ATD_CHECK(contains(msg, "g[0]"));
-    ATD_CHECK(contains(msg, "relay"));
-    ATD_CHECK(contains(msg, "level_m"));
-    ATD_CHECK(contains(msg, "t = 1"));
+    ATD_CHECK(atd_test_contains(msg, "chatters"));
+    ATD_CHECK(atd_test_contains(msg, "g[0]"));
+    ATD_CHECK(atd_test_contains(msg, "relay"));
+    ATD_CHECK(atd_test_contains(msg, "level_m"));
+    ATD_CHECK(atd_test_contains(msg, "t = 1"));
     ATD_CHECK(st.state_events == 51);
 }
 
@@ -872,11 +770,11 @@ static void test_failures(atd_ctx *ctx)
     ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, 2.0, 0.1, x, &ao, NULL, NULL, NULL),
                      ATD_ERR_MODEL);
     const char *msg = atd_ctx_message(ctx);
-    ATD_CHECK(contains(msg, "pressure went negative"));
-    ATD_CHECK(contains(msg, "CV_"));
-    ATD_CHECK(contains(msg, "q_m3 = "));
-    ATD_CHECK(contains(msg, "draining"));
-    ATD_CHECK(contains(msg, "returned -1 at t = 0.7"));
+    ATD_CHECK(atd_test_contains(msg, "pressure went negative"));
+    ATD_CHECK(atd_test_contains(msg, "CV_"));
+    ATD_CHECK(atd_test_contains(msg, "q_m3 = "));
+    ATD_CHECK(atd_test_contains(msg, "draining"));
+    ATD_CHECK(atd_test_contains(msg, "returned -1 at t = 0.7"));
     /* x is the state reached, some time before the failure. */
     ATD_CHECK(x[0] > 1.5 * exp(-0.9 * 0.7) * (1.0 - 1e-6) && x[0] < 1.5 * exp(-0.9 * 0.5));
 
@@ -887,9 +785,9 @@ static void test_failures(atd_ctx *ctx)
     ATD_CHECK_STATUS(atd_simulate(ctx, &m2, 0.0, 2.0, 0.1, x, NULL, NULL, NULL, NULL),
                      ATD_ERR_SOLVER);
     msg = atd_ctx_message(ctx);
-    ATD_CHECK(contains(msg, "CV_RHSFUNC_FAIL"));
-    ATD_CHECK(contains(msg, "derivatives returned -1"));
-    ATD_CHECK(contains(msg, "q_m3"));
+    ATD_CHECK(atd_test_contains(msg, "CV_RHSFUNC_FAIL"));
+    ATD_CHECK(atd_test_contains(msg, "derivatives returned -1"));
+    ATD_CHECK(atd_test_contains(msg, "q_m3"));
 
     /* x' = x^2 from x = 1 reaches infinity at t = 1: CVODE gives up before. */
     blowup bu = {0};
@@ -900,9 +798,9 @@ static void test_failures(atd_ctx *ctx)
     ATD_CHECK_STATUS(atd_simulate(ctx, &mb, 0.0, 2.0, 0.1, x, NULL, NULL, NULL, &st),
                      ATD_ERR_SOLVER);
     msg = atd_ctx_message(ctx);
-    ATD_CHECK(contains(msg, "CVODE CVode failed with CV_"));
-    ATD_CHECK(contains(msg, "x_blow = "));
-    ATD_CHECK(contains(msg, "t = 0.99") || contains(msg, "t = 1"));
+    ATD_CHECK(atd_test_contains(msg, "CVODE CVode failed with CV_"));
+    ATD_CHECK(atd_test_contains(msg, "x_blow = "));
+    ATD_CHECK(atd_test_contains(msg, "t = 0.99") || atd_test_contains(msg, "t = 1"));
     ATD_CHECK(st.steps > 0);
 
     /* The same with a small step budget: CV_TOO_MUCH_WORK. */
@@ -912,7 +810,7 @@ static void test_failures(atd_ctx *ctx)
     x[0] = 1.0;
     ATD_CHECK_STATUS(atd_simulate(ctx, &mb, 0.0, 2.0, 1.0, x, &o, NULL, NULL, NULL),
                      ATD_ERR_SOLVER);
-    ATD_CHECK(contains(atd_ctx_message(ctx), "CV_TOO_MUCH_WORK"));
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "CV_TOO_MUCH_WORK"));
 
     /* A row callback that refuses a row stops the run with its status. */
     decay d3 = {.k_1_s = 0.9, .fail_after_s = INFINITY};
@@ -924,7 +822,7 @@ static void test_failures(atd_ctx *ctx)
     ATD_CHECK_STATUS(atd_simulate(ctx, &m3, 0.0, 2.0, 0.1, x, NULL, record_row, rec, NULL),
                      ATD_ERR_IO);
     ATD_CHECK(rec->n == 4);
-    ATD_CHECK(contains(atd_ctx_message(ctx), "row callback returned"));
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "row callback returned"));
     free(rec);
 
     /* A time-event schedule that does not move forward is a model error. */
@@ -936,7 +834,7 @@ static void test_failures(atd_ctx *ctx)
     x[0] = 1.0;
     ATD_CHECK_STATUS(atd_simulate(ctx, &ms, 0.0, 1.0, 0.1, x, NULL, NULL, NULL, NULL),
                      ATD_ERR_MODEL);
-    ATD_CHECK(contains(atd_ctx_message(ctx), "next_time_event"));
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "next_time_event"));
 }
 
 /* ---- 7. cancellation -------------------------------------------------------------------- */
@@ -951,7 +849,7 @@ static void test_cancel(atd_ctx *ctx)
     double x[1] = {1.5};
     ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, 2.0, 0.1, x, &o, NULL, NULL, NULL),
                      ATD_ERR_INTERRUPTED);
-    ATD_CHECK(contains(atd_ctx_message(ctx), "interrupted"));
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "interrupted"));
 
     /* Raised during the run (as a signal handler would): stops at the next output. */
     cancel = 0;
@@ -961,7 +859,7 @@ static void test_cancel(atd_ctx *ctx)
     x[0] = 1.5;
     ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, 2.0, 0.25, x, &o, record_row, rec, NULL),
                      ATD_ERR_INTERRUPTED);
-    ATD_CHECK(contains(atd_ctx_message(ctx), "t = 1 s"));
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "t = 1 s"));
     ATD_CHECK(rec->n == 5);
     ATD_CHECK_CLOSE(x[0], 1.5 * exp(-0.9), 1e-7, 0.0);
     free(rec);
@@ -987,10 +885,10 @@ static void test_invalid(atd_ctx *ctx)
     atd_solver_opts_default(&o);
 
     ATD_CHECK(expect_invalid(ctx, NULL, 0.0, 1.0, 0.1, x, NULL));
-    ATD_CHECK(contains(atd_ctx_message(ctx), "model is NULL"));
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "model is NULL"));
     ATD_CHECK(expect_invalid(ctx, &m, 0.0, 1.0, 0.1, NULL, NULL));
     ATD_CHECK(expect_invalid(ctx, &m, 1.0, 0.5, 0.1, x, NULL));
-    ATD_CHECK(contains(atd_ctx_message(ctx), "before t0"));
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "before t0"));
     ATD_CHECK(expect_invalid(ctx, &m, NAN, 1.0, 0.1, x, NULL));
     ATD_CHECK(expect_invalid(ctx, &m, 0.0, INFINITY, 0.1, x, NULL));
     ATD_CHECK(expect_invalid(ctx, &m, 0.0, 1.0, 0.0, x, NULL));
@@ -1002,7 +900,7 @@ static void test_invalid(atd_ctx *ctx)
     atd_solver_opts b = o;
     b.rtol = 0.0;
     ATD_CHECK(expect_invalid(ctx, &m, 0.0, 1.0, 0.1, x, &b));
-    ATD_CHECK(contains(atd_ctx_message(ctx), "rtol"));
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "rtol"));
     b = o;
     b.rtol = NAN;
     ATD_CHECK(expect_invalid(ctx, &m, 0.0, 1.0, 0.1, x, &b));
@@ -1051,7 +949,7 @@ static void test_invalid(atd_ctx *ctx)
     ATD_CHECK(expect_invalid(ctx, &bm, 0.0, 1.0, 0.1, x, NULL));
     double bad_x[1] = {NAN};
     ATD_CHECK(expect_invalid(ctx, &m, 0.0, 1.0, 0.1, bad_x, NULL));
-    ATD_CHECK(contains(atd_ctx_message(ctx), "q_m3"));
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "q_m3"));
 
     /* Defaults. */
     atd_solver_opts def;
