@@ -186,7 +186,7 @@ typedef struct dl_eval {
     atd_tc_fluid fl;
     atd_engine_out eo;
     double deng[ATD_ENG_NX];
-    double throttle_deg, clutch_kin_Nm, roll_Nm, aero_Nm, brake_Nm;
+    double throttle_deg, capacity_Nm, clutch_kin_Nm, roll_Nm, aero_Nm, brake_Nm;
 } dl_eval;
 
 /* The engine part of an evaluation: it depends on t, the crank speed and the engine states
@@ -203,7 +203,8 @@ static void dl_evaluate_engine(const driveline *d, double t, const double *v,
 static void dl_evaluate_mech(const driveline *d, double t, const double *v, dl_eval *e)
 {
     memcpy(e->v, v, sizeof e->v);
-    e->clutch_kin_Nm = atd_cpl_clutch_torque(&d->mech, capacity(d, t));
+    e->capacity_Nm = capacity(d, t);
+    e->clutch_kin_Nm = atd_cpl_clutch_torque(&d->mech, e->capacity_Nm);
     atd_cpl_forces(&d->tc, &d->mech, v, e->clutch_kin_Nm, e->F, &e->fl);
     e->F[ATD_V_P] += e->eo.torque_Nm;
     road_load(d, t, v[ATD_V_W], &e->roll_Nm, &e->aero_Nm, &e->brake_Nm);
@@ -217,6 +218,14 @@ static void dl_evaluate(const driveline *d, double t, const double *v, const dou
 {
     dl_evaluate_engine(d, t, v, x_eng, e);
     dl_evaluate_mech(d, t, v, e);
+}
+
+/* The same from the state vector x (physical coordinates in e->v). */
+static void dl_evaluate_state(const driveline *d, double t, const double *x, dl_eval *e)
+{
+    double v[ATD_V_MAX];
+    atd_mech_physical(&d->mech, x, v);
+    dl_evaluate(d, t, v, x + DX_ENG, e);
 }
 
 /* Engine states currently being used in the event iteration. */
@@ -256,11 +265,9 @@ static void dl_assemble(const driveline *d, const dl_eval *e, double *dxdt)
 
 static int dl_derivatives(void *self, double t, const double *x, double *dxdt)
 {
-    driveline *d = self;
-    double v[ATD_V_MAX];
+    const driveline *d = self;
     dl_eval e;
-    atd_mech_physical(&d->mech, x, v);
-    dl_evaluate(d, t, v, x + DX_ENG, &e);
+    dl_evaluate_state(d, t, x, &e);
     dl_assemble(d, &e, dxdt);
     return 0;
 }
@@ -328,13 +335,12 @@ static int dl_jacobian(void *self, double t, const double *x, const double *dxdt
 
 static int dl_indicators(void *self, double t, const double *x, double *g)
 {
-    driveline *d = self;
-    double v[ATD_V_MAX];
+    const driveline *d = self;
     dl_eval e;
-    atd_mech_physical(&d->mech, x, v);
-    dl_evaluate(d, t, v, x + DX_ENG, &e);
-    double cap = capacity(d, t);
-    atd_cpl_indicators(&d->tc, &d->mech, v, e.lambda, cap * d->s.lockup.static_factor, g);
+    dl_evaluate_state(d, t, x, &e);
+    const double *v = e.v;
+    atd_cpl_indicators(&d->tc, &d->mech, v, e.lambda, e.capacity_Nm * d->s.lockup.static_factor,
+                       g);
     atd_engine_indicators_from(&d->eng, &d->em, e.throttle_deg, v[ATD_V_P], x + DX_ENG, &e.eo,
                                g + DG_ENG);
     g[DG_POWER_FLOW] = d->mech.active[ATD_CON_GEAR]
@@ -559,13 +565,11 @@ static int dl_audit(void *self, double t, const double *x, atd_energy_audit *a)
 static int dl_outputs_fn(void *self, double t, const double *x, double *y)
 {
     driveline *d = self;
-    double v[ATD_V_MAX];
     dl_eval e;
-    atd_mech_physical(&d->mech, x, v);
-    dl_evaluate(d, t, v, x + DX_ENG, &e);
-    double cap = capacity(d, t);
+    dl_evaluate_state(d, t, x, &e);
+    const double *v = e.v;
     atd_cpl_out co;
-    atd_cpl_outputs(&d->tc, &d->mech, v, e.dv, e.lambda, &e.fl, cap, &co);
+    atd_cpl_outputs(&d->tc, &d->mech, v, e.dv, e.lambda, &e.fl, e.capacity_Nm, &co);
     double r = d->s.vehicle.tyre_radius_m;
     atd_energy_audit a;
     dl_audit(d, t, x, &a);

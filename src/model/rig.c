@@ -105,23 +105,28 @@ static void rig_forces(const rig *r, double t, const double *v, double *F, atd_t
     F[ATD_V_T] += dyno_torque(r);
 }
 
+/* Accelerations dv and reactions lambda at physical v, and the fluid terms (fl may be NULL). */
+static void rig_eval(rig *r, double t, const double *v, double *dv, double *lambda,
+                     atd_tc_fluid *fl)
+{
+    double F[ATD_V_MAX];
+    rig_forces(r, t, v, F, fl);
+    atd_mech_solve(&r->mech, F, dv, lambda);
+}
+
 static int rig_solve(void *self, double t, const double *v, double *dv, double *lambda)
 {
-    rig *r = self;
-    double F[ATD_V_MAX];
-    rig_forces(r, t, v, F, NULL);
-    atd_mech_solve(&r->mech, F, dv, lambda);
+    rig_eval(self, t, v, dv, lambda, NULL);
     return 0;
 }
 
 static int rig_derivatives(void *self, double t, const double *x, double *dxdt)
 {
     rig *r = self;
-    double v[ATD_V_MAX], F[ATD_V_MAX], dv[ATD_V_MAX], lambda[ATD_CON_COUNT];
+    double v[ATD_V_MAX], dv[ATD_V_MAX], lambda[ATD_CON_COUNT];
     atd_tc_fluid fl;
     atd_mech_physical(&r->mech, x, v);
-    rig_forces(r, t, v, F, &fl);
-    atd_mech_solve(&r->mech, F, dv, lambda);
+    rig_eval(r, t, v, dv, lambda, &fl);
     for (int i = 0; i < 4; i++) {
         dxdt[i] = atd_mech_dependent(&r->mech, i) ? 0.0 : dv[i];
     }
@@ -299,11 +304,10 @@ static int rig_audit(void *self, double t, const double *x, atd_energy_audit *a)
 static int rig_outputs_fn(void *self, double t, const double *x, double *y)
 {
     rig *r = self;
-    double v[ATD_V_MAX], F[ATD_V_MAX], dv[ATD_V_MAX], lambda[ATD_CON_COUNT];
+    double v[ATD_V_MAX], dv[ATD_V_MAX], lambda[ATD_CON_COUNT];
     atd_tc_fluid fl;
     atd_mech_physical(&r->mech, x, v);
-    rig_forces(r, t, v, F, &fl);
-    atd_mech_solve(&r->mech, F, dv, lambda);
+    rig_eval(r, t, v, dv, lambda, &fl);
     double cap = rig_capacity(r, t);
     atd_cpl_out co;
     atd_cpl_outputs(&r->tc, &r->mech, v, dv, lambda, &fl, cap, &co);
