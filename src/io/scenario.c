@@ -483,6 +483,18 @@ static int expect_group(const loader *l, const config_setting_t *s, const char *
     return ATD_OK;
 }
 
+/* A group of the given shape whose members all have one of the n names in keys. */
+static int open_group(const loader *l, const config_setting_t *g, const char *shape,
+                      const char *const *keys, size_t n)
+{
+    int rc = expect_group(l, g, shape);
+    if (rc == ATD_OK) {
+        keyset ks = names_keyset(keys, n);
+        rc = check_keys(l, g, &ks);
+    }
+    return rc;
+}
+
 static int expect_array(const loader *l, const config_setting_t *s, const char *what)
 {
     int type = config_setting_type(s);
@@ -1079,12 +1091,8 @@ static int read_profile(const loader *l, const config_setting_t *g, const profil
 {
     char shape[128];
     snprintf(shape, sizeof shape, "{ time_s = [ ... ]; %s = [ ... ]; }", ps->value_key);
-    int rc = expect_group(l, g, shape);
     const char *const keys[] = {"time_s", ps->value_key};
-    keyset ks = names_keyset(keys, 2);
-    if (rc == ATD_OK) {
-        rc = check_keys(l, g, &ks);
-    }
+    int rc = open_group(l, g, shape, keys, 2);
     if (rc != ATD_OK) {
         return rc;
     }
@@ -1307,11 +1315,8 @@ static int read_solver(const loader *l, const config_setting_t *g, atd_solver_op
                                        "max_events"};
     static const real_spec tol = {0.0, 1.0, 1, 1, ""};
     static const real_spec step = {0.0, TIME_MAX_S, 0, 0, "s"};
-    keyset ks = names_keyset(keys, sizeof keys / sizeof keys[0]);
-    int rc = expect_group(l, g, "{ rtol = ...; atol = ...; ... }");
-    if (rc == ATD_OK) {
-        rc = check_keys(l, g, &ks);
-    }
+    int rc = open_group(l, g, "{ rtol = ...; atol = ...; ... }", keys,
+                        sizeof keys / sizeof keys[0]);
     const config_setting_t *m;
     long long v;
     if (rc == ATD_OK && (m = member(g, "rtol"))) {
@@ -1440,12 +1445,9 @@ static int read_lockup_trigger(const loader *l, const config_setting_t *g, const
     static const profile_spec command = {"state", {0.0, 1.0, 0, 0, ""}, 1.0,
                                          lockup_command_names, lockup_command_values, 2,
                                          "\"on\"/\"off\" strings"};
-    keyset ks = names_keyset(keys, 4);
-    int rc = expect_group(l, g, "{ trigger = \"never\" | \"speed_ratio\" | \"time\" | "
-                                "\"command\"; ... }");
-    if (rc == ATD_OK) {
-        rc = check_keys(l, g, &ks);
-    }
+    int rc = open_group(l, g,
+                        "{ trigger = \"never\" | \"speed_ratio\" | \"time\" | \"command\"; ... }",
+                        keys, 4);
     if (rc != ATD_OK) {
         return rc;
     }
@@ -1512,12 +1514,9 @@ static int read_rig(const loader *l, const config_setting_t *g, atd_scenario *s)
                                         NULL, NULL, 0, NULL};
     static const char *const initial[] = {"initial_pump_speed_rpm", "initial_turbine_speed_rpm",
                                           "initial_flow_m3_s"};
-    keyset ks = names_keyset(keys, sizeof keys / sizeof keys[0]);
     atd_rig_def *rig = &s->rig;
-    int rc = expect_group(l, g, "{ start = ...; pump_torque = ...; ... }");
-    if (rc == ATD_OK) {
-        rc = check_keys(l, g, &ks);
-    }
+    int rc = open_group(l, g, "{ start = ...; pump_torque = ...; ... }", keys,
+                        sizeof keys / sizeof keys[0]);
     const config_setting_t *m;
     if (rc == ATD_OK && (m = member(g, "start"))) {
         size_t k = 0;
@@ -1582,12 +1581,9 @@ static int read_driveline(const loader *l, const config_setting_t *g, atd_scenar
     static const profile_spec selector = {"position", {0.0, 1.0, 0, 0, ""}, 1.0,
                                           selector_names, selector_values, 2,
                                           "\"D\"/\"N\" strings"};
-    keyset ks = names_keyset(keys, sizeof keys / sizeof keys[0]);
     atd_driveline_def *d = &s->driveline;
-    int rc = expect_group(l, g, "{ start = ...; throttle = ...; ... }");
-    if (rc == ATD_OK) {
-        rc = check_keys(l, g, &ks);
-    }
+    int rc = open_group(l, g, "{ start = ...; throttle = ...; ... }", keys,
+                        sizeof keys / sizeof keys[0]);
     const config_setting_t *m;
     if (rc == ATD_OK && (m = member(g, "start"))) {
         size_t k = 0;
@@ -1718,11 +1714,8 @@ static int read_scenario(const loader *l, const config_setting_t *root, atd_scen
     }
     const config_setting_t *refs = member(root, "parameters");
     if (rc == ATD_OK && refs != NULL) {
-        keyset cs = names_keyset(component_groups, N_COMPONENTS);
-        rc = expect_group(l, refs, "{ converter = \"file.cfg\"; ... }");
-        if (rc == ATD_OK) {
-            rc = check_keys(l, refs, &cs);
-        }
+        rc = open_group(l, refs, "{ converter = \"file.cfg\"; ... }", component_groups,
+                        N_COMPONENTS);
     }
     for (size_t i = 0; i < N_COMPONENTS && rc == ATD_OK; i++) {
         rc = read_component(l, root, refs, &components[i], s);
