@@ -5,17 +5,11 @@
 # AddressSanitizer binaries).
 # usage: sh memcheck.sh ATDRIVE SOURCE_DIR WORK_DIR
 set -u
-cli=$1
-src=$2
-work=$3
-rm -rf "$work"
-mkdir -p "$work"
+. "$(dirname "$0")/testlib.sh"
 if ! command -v valgrind > /dev/null 2>&1; then
     echo "FAIL: valgrind is not installed (sh scripts/install-deps.sh test installs it)" >&2
     exit 1
 fi
-passed=0
-failed=0
 for f in "$src"/scenarios/fig*.cfg; do
     name=$(basename "$f" .cfg)
     log="$work/$name.log"
@@ -24,13 +18,11 @@ for f in "$src"/scenarios/fig*.cfg; do
         --log-file="$log" "$cli" run "$f" --out "$work/out" --quiet > /dev/null 2>&1
     status=$?
     if [ "$status" -eq 0 ] && grep -q 'ERROR SUMMARY: 0 errors' "$log" && [ -s "$work/out/$name.csv" ]; then
-        passed=$((passed + 1))
+        ok
         echo "ok: $name: $(grep 'ERROR SUMMARY' "$log" | sed 's/^==[0-9]*== //')"
     else
-        failed=$((failed + 1))
-        echo "FAIL: $name: exit status $status under valgrind" >&2
+        bad "$name: exit status $status under valgrind"
         cat "$log" >&2
     fi
 done
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ] && [ "$passed" -gt 0 ]
+finish

@@ -3,33 +3,7 @@
 # every error path of the CLI (exit status, message naming file/key/value, no partial output).
 # usage: sh cli.sh ATDRIVE SOURCE_DIR WORK_DIR
 set -u
-cli=$1
-src=$2
-work=$3
-rm -rf "$work"
-mkdir -p "$work"
-passed=0
-failed=0
-ok() { passed=$((passed + 1)); }
-bad() { failed=$((failed + 1)); echo "FAIL: $*" >&2; }
-check() { if eval "$1"; then ok; else bad "$2"; fi; }
-
-# expect STATUS PATTERN CMD...: runs CMD, checks its exit status and that stderr+stdout match
-# the extended regular expression PATTERN.
-expect() {
-    want=$1
-    pattern=$2
-    shift 2
-    out=$("$@" 2>&1)
-    got=$?
-    if [ "$got" -ne "$want" ]; then
-        bad "'$*' exited $got, expected $want: $out"
-    elif ! printf '%s' "$out" | grep -Eq -- "$pattern"; then
-        bad "'$*' output does not match '$pattern': $out"
-    else
-        ok
-    fi
-}
+. "$(dirname "$0")/../testlib.sh"
 
 expect 0 'usage: atdrive COMMAND' "$cli" --help
 expect 0 '^atdrive [0-9]+\.[0-9]+\.[0-9]+' "$cli" --version
@@ -105,5 +79,4 @@ check "[ -z \"\$(ls -A '$work/solver' 2>/dev/null)\" ]" "partial output left aft
 expect 1 "not a directory|cannot create" "$cli" run "$src/scenarios/fig04_rig_open.cfg" --out "$work/run/fig04_rig_lockup.csv"
 expect 2 "unexpected argument" "$cli" run a.cfg b.cfg
 
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+finish

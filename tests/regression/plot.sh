@@ -5,32 +5,7 @@
 # with its exit status and message and no image left behind.
 # usage: sh plot.sh ATDRIVE SOURCE_DIR WORK_DIR
 set -u
-cli=$1
-src=$2
-work=$3
-rm -rf "$work"
-mkdir -p "$work"
-passed=0
-failed=0
-ok() { passed=$((passed + 1)); }
-bad() { failed=$((failed + 1)); echo "FAIL: $*" >&2; }
-
-# expect STATUS PATTERN CMD...: runs CMD, checks its exit status and that stderr+stdout match
-# the extended regular expression PATTERN.
-expect() {
-    want=$1
-    pattern=$2
-    shift 2
-    out=$("$@" 2>&1)
-    got=$?
-    if [ "$got" -ne "$want" ]; then
-        bad "'$*' exited $got, expected $want: $out"
-    elif ! printf '%s' "$out" | grep -Eq -- "$pattern"; then
-        bad "'$*' output does not match '$pattern': $out"
-    else
-        ok
-    fi
-}
+. "$(dirname "$0")/../testlib.sh"
 
 # is_png FILE: the 8-byte PNG signature.
 is_png() {
@@ -81,5 +56,4 @@ expect 2 '1 to 16 comma-separated' "$cli" plot "$csv" --x time_s \
 if [ ! -e "$work/x.png" ] && [ ! -e "$work/x.jpg" ]; then ok; else bad "an image was left by a failed plot"; fi
 if ls "$work" | grep -q '\.partial-'; then bad "temporary file left"; else ok; fi
 
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+finish

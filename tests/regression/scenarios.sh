@@ -4,22 +4,14 @@
 # sanitizer build this puts every scenario under AddressSanitizer and UBSan.
 # usage: sh scenarios.sh ATDRIVE SOURCE_DIR WORK_DIR
 set -u
-cli=$1
-src=$2
-work=$3
-rm -rf "$work"
-mkdir -p "$work"
-passed=0
-failed=0
+. "$(dirname "$0")/../testlib.sh"
 for f in "$src"/scenarios/*.cfg "$src"/tests/scenarios/*.cfg; do
     name=$(basename "$f" .cfg)
     if out=$("$cli" run "$f" --out "$work" --quiet 2>&1) && [ -s "$work/$name.csv" ] &&
         printf '%s' "$out" | grep -q 'energy residual'; then
-        passed=$((passed + 1))
+        ok
     else
-        failed=$((failed + 1))
-        echo "FAIL: $name: $out" >&2
+        bad "$name: $out"
     fi
 done
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ] && [ "$passed" -gt 0 ]
+finish
