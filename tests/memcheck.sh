@@ -5,6 +5,7 @@
 # AddressSanitizer binaries).
 # usage: sh memcheck.sh ATDRIVE SOURCE_DIR WORK_DIR
 set -u
+# shellcheck source=testlib.sh
 . "$(dirname "$0")/testlib.sh"
 if ! command -v valgrind > /dev/null 2>&1; then
     echo "FAIL: valgrind is not installed (sh scripts/install-deps.sh test installs it)" >&2

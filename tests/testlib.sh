@@ -2,6 +2,7 @@
 # Each test is called as: sh TEST.sh ATDRIVE SOURCE_DIR WORK_DIR. Sourcing this sets cli, src
 # and work, empties the work directory and provides the counters and checks below; the test
 # ends with `finish`.
+# shellcheck disable=SC2034 # cli, src and passed are read by the tests that source this
 cli=$1
 src=$2
 work=$3

@@ -3,6 +3,7 @@
 # every error path of the CLI (exit status, message naming file/key/value, no partial output).
 # usage: sh cli.sh ATDRIVE SOURCE_DIR WORK_DIR
 set -u
+# shellcheck source=../testlib.sh
 . "$(dirname "$0")/../testlib.sh"
 
 expect 0 'usage: atdrive COMMAND' "$cli" --help

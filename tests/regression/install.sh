@@ -3,6 +3,7 @@
 # through the CMake package and once through pkg-config; both programs must run a scenario.
 # usage: sh install.sh ATDRIVE SOURCE_DIR WORK_DIR
 set -eu
+# shellcheck source=../testlib.sh
 . "$(dirname "$0")/../testlib.sh"
 build=$(dirname "$cli")
 # step CMD...: runs CMD with its output in $work/log, shown when it fails.

@@ -5,6 +5,7 @@
 # with its exit status and message and no image left behind.
 # usage: sh plot.sh ATDRIVE SOURCE_DIR WORK_DIR
 set -u
+# shellcheck source=../testlib.sh
 . "$(dirname "$0")/../testlib.sh"
 
 # is_png FILE: the 8-byte PNG signature.
@@ -54,6 +55,6 @@ expect 2 'unknown or incomplete argument' "$cli" plot "$csv" --x time_s --y
 expect 2 '1 to 16 comma-separated' "$cli" plot "$csv" --x time_s \
     --y a,b,c,d,e,f,g,h,i,j,k,l,m,n,o,p,q
 if [ ! -e "$work/x.png" ] && [ ! -e "$work/x.jpg" ]; then ok; else bad "an image was left by a failed plot"; fi
-if ls "$work" | grep -q '\.partial-'; then bad "temporary file left"; else ok; fi
+check "[ -z \"\$(find '$work' -maxdepth 1 -name '*.partial-*')\" ]" "temporary file left"
 
 finish

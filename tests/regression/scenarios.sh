@@ -4,6 +4,7 @@
 # sanitizer build this puts every scenario under AddressSanitizer and UBSan.
 # usage: sh scenarios.sh ATDRIVE SOURCE_DIR WORK_DIR
 set -u
+# shellcheck source=../testlib.sh
 . "$(dirname "$0")/../testlib.sh"
 for f in "$src"/scenarios/*.cfg "$src"/tests/scenarios/*.cfg; do
     name=$(basename "$f" .cfg)
