@@ -3,6 +3,7 @@
 #ifndef ATD_TEST_MODELS_H
 #define ATD_TEST_MODELS_H
 
+#include <math.h>
 #include <stdio.h>
 
 #include "atdrive/model.h"
@@ -116,6 +117,84 @@ static inline const atd_model_ops *zero_start_ops(void)
         .event_update = zero_start_update,
     };
     return &ops;
+}
+
+/* ---- input steps at time events: x' = -a x + u, u = u_on between t_on and t_off ------- */
+
+typedef struct stepped {
+    double a_1_s;     /* rate [1/s] */
+    double u;         /* input, changed only at events */
+    double t_on_s;    /* u becomes u_on here */
+    double t_off_s;   /* u returns to 0 here */
+    double u_on;
+    double reveal_s;  /* next_time_event hides the events until t >= reveal_s */
+} stepped;
+
+static inline int stepped_derivatives(void *self, double t, const double *x, double *dxdt)
+{
+    stepped *s = self;
+    (void)t;
+    dxdt[0] = -s->a_1_s * x[0] + s->u;
+    return 0;
+}
+
+static inline int stepped_update(void *self, double t, double *x, const int *roots, int *changed)
+{
+    stepped *s = self;
+    (void)x;
+    (void)roots;
+    *changed = 0;
+    s->u = (t >= s->t_on_s && t < s->t_off_s) ? s->u_on : 0.0;
+    return 0;
+}
+
+static inline double stepped_next(void *self, double t)
+{
+    stepped *s = self;
+    if (t < s->reveal_s) {
+        return INFINITY;
+    }
+    if (t < s->t_on_s) {
+        return s->t_on_s;
+    }
+    return t < s->t_off_s ? s->t_off_s : INFINITY;
+}
+
+static inline int stepped_outputs(void *self, double t, const double *x, double *y)
+{
+    stepped *s = self;
+    (void)t;
+    y[0] = x[0];
+    y[1] = s->u;
+    return 0;
+}
+
+static inline const atd_model_ops *stepped_ops(void)
+{
+    static const atd_model_ops ops = {
+        .derivatives = stepped_derivatives,
+        .event_update = stepped_update,
+        .next_time_event = stepped_next,
+        .outputs = stepped_outputs,
+    };
+    return &ops;
+}
+
+/* Piecewise solution of x' = -a x + u with x(0) = x0. */
+static inline double stepped_exact(const stepped *s, double x0, double t)
+{
+    double e_on = exp(-s->a_1_s * fmin(t, s->t_on_s));
+    double x = x0 * e_on;
+    if (t <= s->t_on_s) {
+        return x;
+    }
+    double ss = s->u_on / s->a_1_s;
+    double t1 = fmin(t, s->t_off_s);
+    x = ss + (x - ss) * exp(-s->a_1_s * (t1 - s->t_on_s));
+    if (t <= s->t_off_s) {
+        return x;
+    }
+    return x * exp(-s->a_1_s * (t - s->t_off_s));
 }
 
 #endif

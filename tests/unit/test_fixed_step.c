@@ -333,70 +333,11 @@ static void test_zero_start(atd_ctx *ctx)
 
 /* ---- input steps at time events, chattering ------------------------------------------- */
 
-typedef struct stepped {
-    double u, t_on_s, t_off_s, u_on;
-} stepped;
-
-static int stepped_derivatives(void *self, double t, const double *x, double *dxdt)
-{
-    stepped *s = self;
-    (void)t;
-    dxdt[0] = -0.873 * x[0] + s->u;
-    return 0;
-}
-
-static int stepped_update(void *self, double t, double *x, const int *roots, int *changed)
-{
-    stepped *s = self;
-    (void)x;
-    (void)roots;
-    *changed = 0;
-    s->u = (t >= s->t_on_s && t < s->t_off_s) ? s->u_on : 0.0;
-    return 0;
-}
-
-static double stepped_next(void *self, double t)
-{
-    stepped *s = self;
-    if (t < s->t_on_s) {
-        return s->t_on_s;
-    }
-    return t < s->t_off_s ? s->t_off_s : INFINITY;
-}
-
-static int stepped_outputs(void *self, double t, const double *x, double *y)
-{
-    stepped *s = self;
-    (void)t;
-    y[0] = x[0];
-    y[1] = s->u;
-    return 0;
-}
-
-static const atd_model_ops stepped_ops = {
-    .derivatives = stepped_derivatives,
-    .event_update = stepped_update,
-    .next_time_event = stepped_next,
-    .outputs = stepped_outputs,
-};
-
-static double stepped_exact(const stepped *s, double x0, double t)
-{
-    double a = 0.873;
-    double x = x0 * exp(-a * fmin(t, s->t_on_s));
-    if (t <= s->t_on_s) {
-        return x;
-    }
-    double ss = s->u_on / a, t1 = fmin(t, s->t_off_s);
-    x = ss + (x - ss) * exp(-a * (t1 - s->t_on_s));
-    return t <= s->t_off_s ? x : x * exp(-a * (t - s->t_off_s));
-}
-
 static void test_time_events(atd_ctx *ctx)
 {
     /* 1.2345 s lies inside a step, 2.5 s on the output grid. */
-    stepped s = {.t_on_s = 1.2345, .t_off_s = 2.5, .u_on = 3.21};
-    atd_model m = {.self = &s, .ops = &stepped_ops, .nx = 1, .ny = 2, .ctx = ctx};
+    stepped s = {.a_1_s = 0.873, .t_on_s = 1.2345, .t_off_s = 2.5, .u_on = 3.21};
+    atd_model m = {.self = &s, .ops = stepped_ops(), .nx = 1, .ny = 2, .ctx = ctx};
     recorder *rec = calloc(1, sizeof *rec);
     double x[1] = {0.917};
     atd_solver_stats st;

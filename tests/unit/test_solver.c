@@ -372,62 +372,7 @@ static void test_ball(atd_ctx *ctx)
     free(rec);
 }
 
-/* ---- 3. input steps at time events ----------------------------------------------------- */
-
-typedef struct stepped {
-    double a_1_s;     /* rate [1/s] */
-    double u;         /* input, changed only at events */
-    double t_on_s;    /* u becomes u_on here */
-    double t_off_s;   /* u returns to 0 here */
-    double u_on;
-    double reveal_s;  /* next_time_event hides the events until t >= reveal_s */
-} stepped;
-
-static int stepped_derivatives(void *self, double t, const double *x, double *dxdt)
-{
-    stepped *s = self;
-    (void)t;
-    dxdt[0] = -s->a_1_s * x[0] + s->u;
-    return 0;
-}
-
-static int stepped_update(void *self, double t, double *x, const int *roots, int *changed)
-{
-    stepped *s = self;
-    (void)x;
-    (void)roots;
-    *changed = 0;
-    s->u = (t >= s->t_on_s && t < s->t_off_s) ? s->u_on : 0.0;
-    return 0;
-}
-
-static double stepped_next(void *self, double t)
-{
-    stepped *s = self;
-    if (t < s->reveal_s) {
-        return INFINITY;
-    }
-    if (t < s->t_on_s) {
-        return s->t_on_s;
-    }
-    return t < s->t_off_s ? s->t_off_s : INFINITY;
-}
-
-static int stepped_outputs(void *self, double t, const double *x, double *y)
-{
-    stepped *s = self;
-    (void)t;
-    y[0] = x[0];
-    y[1] = s->u;
-    return 0;
-}
-
-static const atd_model_ops stepped_ops = {
-    .derivatives = stepped_derivatives,
-    .event_update = stepped_update,
-    .next_time_event = stepped_next,
-    .outputs = stepped_outputs,
-};
+/* ---- 3. input steps at time events (the stepped model of test_models.h) --------------- */
 
 static const char *const stepped_names[] = {"w_rad_s"};
 
@@ -438,23 +383,6 @@ static double stuck_next(void *self, double t)
     return t;
 }
 
-/* Piecewise solution of x' = -a x + u with x(0) = x0. */
-static double stepped_exact(const stepped *s, double x0, double t)
-{
-    double e_on = exp(-s->a_1_s * fmin(t, s->t_on_s));
-    double x = x0 * e_on;
-    if (t <= s->t_on_s) {
-        return x;
-    }
-    double ss = s->u_on / s->a_1_s;
-    double t1 = fmin(t, s->t_off_s);
-    x = ss + (x - ss) * exp(-s->a_1_s * (t1 - s->t_on_s));
-    if (t <= s->t_off_s) {
-        return x;
-    }
-    return x * exp(-s->a_1_s * (t - s->t_off_s));
-}
-
 static void test_time_event(atd_ctx *ctx)
 {
     const atd_solver_opts ao = analytic_opts();
@@ -463,7 +391,7 @@ static void test_time_event(atd_ctx *ctx)
          * stepped beyond it already; the driver must restart at 1.0. */
         stepped s = {.a_1_s = 0.873, .t_on_s = late ? 1.0001234 : 1.2345, .t_off_s = 2.5,
                      .u_on = 3.21, .reveal_s = late ? 1.0 : -INFINITY};
-        atd_model m = {.self = &s, .ops = &stepped_ops, .nx = 1, .ny = 2,
+        atd_model m = {.self = &s, .ops = stepped_ops(), .nx = 1, .ny = 2,
                        .state_names = stepped_names, .ctx = ctx};
         recorder *rec = recorder_new();
         double x[1] = {0.917};
@@ -826,7 +754,7 @@ static void test_failures(atd_ctx *ctx)
     free(rec);
 
     /* A time-event schedule that does not move forward is a model error. */
-    atd_model_ops stuck_ops = stepped_ops;
+    atd_model_ops stuck_ops = *stepped_ops();
     stuck_ops.next_time_event = stuck_next;
     stepped s = {.a_1_s = 1.0, .t_on_s = 0.5, .t_off_s = 0.7, .u_on = 1.0,
                  .reveal_s = -INFINITY};
