@@ -8,6 +8,101 @@
 
 #include "atdrive/model.h"
 
+/* ---- a bouncing ball: x = [height, speed], a bounce where the height falls through 0 -- */
+
+typedef struct ball {
+    double g_m_s2;       /* gravity [m/s^2] */
+    double e;            /* restitution [-] */
+    int clamp;           /* put the ball exactly on the floor at a bounce */
+    long n_rhs;
+    long n_g;
+    long n_bounces;
+} ball;
+
+static inline int ball_derivatives(void *self, double t, const double *x, double *dxdt)
+{
+    ball *b = self;
+    (void)t;
+    b->n_rhs++;
+    dxdt[0] = x[1];
+    dxdt[1] = -b->g_m_s2;
+    return 0;
+}
+
+static inline int ball_indicators(void *self, double t, const double *x, double *g)
+{
+    ball *b = self;
+    (void)t;
+    b->n_g++;
+    g[0] = x[0];
+    return 0;
+}
+
+static inline int ball_update(void *self, double t, double *x, const int *roots, int *changed)
+{
+    ball *b = self;
+    (void)t;
+    *changed = 0;
+    if (roots != NULL && roots[0] < 0 && x[1] < 0.0) {
+        b->n_bounces++;
+        x[1] = -b->e * x[1];
+        if (b->clamp) {
+            x[0] = 0.0;
+        }
+        *changed = 1;
+    }
+    return 0;
+}
+
+static inline int ball_outputs(void *self, double t, const double *x, double *y)
+{
+    (void)self;
+    (void)t;
+    y[0] = x[0];
+    y[1] = x[1];
+    return 0;
+}
+
+static inline void ball_mode(void *self, char *buf, size_t len)
+{
+    (void)self;
+    snprintf(buf, len, "flight");
+}
+
+/* The ball as a model: heights and speeds with nominal magnitudes of 1. */
+static inline atd_model ball_model(ball *b, atd_ctx *ctx)
+{
+    static const atd_model_ops ops = {
+        .derivatives = ball_derivatives,
+        .event_indicators = ball_indicators,
+        .event_update = ball_update,
+        .outputs = ball_outputs,
+        .describe_mode = ball_mode,
+    };
+    static const char *const names[] = {"height_m", "speed_m_s"};
+    static const double nominal[] = {1.0, 1.0};
+    return (atd_model){.self = b, .ops = &ops, .nx = 2, .ng = 1, .ny = 2,
+                       .state_names = names, .x_nominal = nominal, .ctx = ctx};
+}
+
+#define BALL_H0_M 2.385
+#define BALL_T_END_S 3.5
+
+/* Analytic bounce times from rest at height h0: t1 = sqrt(2 h0/g), then flights of
+ * 2 e^n v1 / g. Returns how many fall before t_end. */
+static inline size_t ball_bounce_times(const ball *b, double t_end, double *times, size_t max)
+{
+    double t = sqrt(2.0 * BALL_H0_M / b->g_m_s2);
+    double v = b->g_m_s2 * t;
+    size_t n = 0;
+    while (t < t_end && n < max) {
+        times[n++] = t;
+        v *= b->e;
+        t += 2.0 * v / b->g_m_s2;
+    }
+    return n;
+}
+
 /* ---- a relay that switches at the same instant without end ---------------------------- */
 
 typedef struct relay {

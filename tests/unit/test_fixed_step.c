@@ -206,64 +206,12 @@ static void test_decay(atd_ctx *ctx)
     free(rec);
 }
 
-/* ---- bouncing ball: state events inside the steps --------------------------------------- */
-
-typedef struct ball {
-    double g_m_s2, e;
-    long bounces;
-} ball;
-
-static int ball_derivatives(void *self, double t, const double *x, double *dxdt)
-{
-    ball *b = self;
-    (void)t;
-    dxdt[0] = x[1];
-    dxdt[1] = -b->g_m_s2;
-    return 0;
-}
-
-static int ball_indicators(void *self, double t, const double *x, double *g)
-{
-    (void)self;
-    (void)t;
-    g[0] = x[0];
-    return 0;
-}
-
-static int ball_update(void *self, double t, double *x, const int *roots, int *changed)
-{
-    ball *b = self;
-    (void)t;
-    *changed = 0;
-    if (roots != NULL && roots[0] < 0 && x[1] < 0.0) {
-        b->bounces++;
-        x[0] = 0.0;
-        x[1] = -b->e * x[1];
-        *changed = 1;
-    }
-    return 0;
-}
-
-static int ball_outputs(void *self, double t, const double *x, double *y)
-{
-    (void)self;
-    (void)t;
-    y[0] = x[0];
-    y[1] = x[1];
-    return 0;
-}
-
-static const atd_model_ops ball_ops = {
-    .derivatives = ball_derivatives,
-    .event_indicators = ball_indicators,
-    .event_update = ball_update,
-    .outputs = ball_outputs,
-};
+/* ---- bouncing ball (test_models.h): state events inside the steps --------------------------------------- */
 
 static void test_ball(atd_ctx *ctx)
 {
-    ball b = {.g_m_s2 = 9.80665, .e = 0.7312};
-    atd_model m = {.self = &b, .ops = &ball_ops, .nx = 2, .ng = 1, .ny = 2, .ctx = ctx};
+    ball b = {.g_m_s2 = 9.80665, .e = 0.7312, .clamp = 1};
+    atd_model m = ball_model(&b, ctx);
     recorder *rec = calloc(1, sizeof *rec);
     double x[2] = {2.385, 0.0};
     atd_solver_stats st;
@@ -284,7 +232,7 @@ static void test_ball(atd_ctx *ctx)
         t_b += 2.0 * v / b.g_m_s2;
         found++;
     }
-    ATD_CHECK(found == 5 && b.bounces == 5 && st.state_events == 5);
+    ATD_CHECK(found == 5 && b.n_bounces == 5 && st.state_events == 5);
     ATD_CHECK(st.rows == 36 + 2 * 5);
 
     /* Coarse steps and rows between the grid points: samples fall inside the steps that hold
@@ -292,7 +240,7 @@ static void test_ball(atd_ctx *ctx)
     atd_fixed_opts o;
     atd_fixed_opts_default(&o);
     o.step_s = 0.01;
-    ball b2 = {.g_m_s2 = 9.80665, .e = 0.7312};
+    ball b2 = {.g_m_s2 = 9.80665, .e = 0.7312, .clamp = 1};
     m.self = &b2;
     rec->n = 0;
     x[0] = 2.385;
@@ -313,7 +261,7 @@ static void test_ball(atd_ctx *ctx)
             ATD_CHECK(rec->y[i][0] >= -1e-12);
         }
     }
-    ATD_CHECK(found == 5 && b2.bounces == 5);
+    ATD_CHECK(found == 5 && b2.n_bounces == 5);
     free(rec);
 }
 
