@@ -111,6 +111,7 @@ typedef struct atd_engine_params {
 typedef struct atd_engine {
     atd_engine_params p;
     double m_at1;      /**< throttle flow constant [kg K^0.5/(s Pa)] */
+    double open_flow_kg_s; /**< choked flow of the fully open plate, m_at1 p_a / sqrt(T_a) */
 } atd_engine;
 
 /** Everything the engine computes at one instant (outputs and audit). */

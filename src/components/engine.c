@@ -326,6 +326,7 @@ int atd_engine_init(atd_ctx *ctx, atd_engine *eng, const atd_engine_params *p)
     double psi_max = sqrt(k) * pow(2.0 / (k + 1.0), (k + 1.0) / (2.0 * (k - 1.0)));
     double area = 0.25 * ATD_PI * p->throttle_diameter_m * p->throttle_diameter_m;
     eng->m_at1 = p->throttle_discharge_coeff * area * psi_max / sqrt(p->gas_constant_J_kgK);
+    eng->open_flow_kg_s = eng->m_at1 * p->ambient_pressure_Pa / sqrt(p->ambient_temperature_K);
     return ATD_OK;
 }
 
@@ -355,8 +356,7 @@ static double beta2(const atd_engine_params *p, double p_r)
 static double throttle_flow(const atd_engine *eng, double alpha_deg, double b2)
 {
     const atd_engine_params *p = &eng->p;
-    double open_flow = eng->m_at1 * p->ambient_pressure_Pa / sqrt(p->ambient_temperature_K);
-    return (open_flow * beta1(p, alpha_deg) + p->leak_flow_kg_s) * b2;
+    return (eng->open_flow_kg_s * beta1(p, alpha_deg) + p->leak_flow_kg_s) * b2;
 }
 
 typedef struct port_flow {
@@ -418,15 +418,15 @@ static double torque_delay(const atd_engine_params *p, double w)
 }
 
 /* Injector command: the film-compensating inverse of the wall-wetting model, so that the
- * cylinders get mdot_ap/(lambda_ref L_th) with exact film knowledge; an injector cannot suck
- * fuel back, hence the clip at 0. */
-static double injection(const atd_engine_params *p, int fuel_cut, double mdot_ap, double m_ff,
-                        film_coeffs fc)
+ * cylinders get mdot_ap/(lambda_ref L_th) with exact film knowledge (evaporation = the film's
+ * m_ff/tau_f); an injector cannot suck fuel back, hence the clip at 0. */
+static double injection(const atd_engine_params *p, int fuel_cut, double mdot_ap,
+                        double evaporation, film_coeffs fc)
 {
     if (fuel_cut) {
         return 0.0;
     }
-    double demand = mdot_ap / (p->lambda_ref * p->stoich_afr) - m_ff / fc.tau_s;
+    double demand = mdot_ap / (p->lambda_ref * p->stoich_afr) - evaporation;
     return max2(0.0, demand / (1.0 - fc.fraction));
 }
 
@@ -519,8 +519,8 @@ void atd_engine_derivatives(const atd_engine *eng, const atd_engine_modes *m, do
     port_flow pf = port_air(p, w_rad_s, p_m);
 
     film_coeffs fc = film(p, w_rad_s, p_m);
-    double mdot_fi = injection(p, m->fuel_cut, pf.mdot_kg_s, m_ff, fc);
     double evaporation = m_ff / fc.tau_s;
+    double mdot_fi = injection(p, m->fuel_cut, pf.mdot_kg_s, evaporation, fc);
     double mdot_f = (1.0 - fc.fraction) * mdot_fi + evaporation;
 
     double lambda = lag > 0.0 ? pf.mdot_kg_s / (p->stoich_afr * lag) : (double)INFINITY;

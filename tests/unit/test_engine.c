@@ -52,6 +52,7 @@ static void test_throttle_functions(void)
     /* m_at1 = C_d A Psi_max / sqrt(R) = 8.54e-5 and 501 g/s choked full-open (reference values E1). */
     ATD_CHECK_CLOSE(eng.m_at1, 8.54e-5, 1e-3, 0.0);
     double open_flow = eng.m_at1 * p->ambient_pressure_Pa / sqrt(p->ambient_temperature_K);
+    ATD_CHECK_CLOSE(eng.open_flow_kg_s, open_flow, 1e-15, 0.0);
     ATD_CHECK_CLOSE(open_flow, 0.501, 2e-3, 0.0);
 
     /* beta1 from the choked flow (beta2 = 1 at 0.2 bar), values of reference E1 to their last
