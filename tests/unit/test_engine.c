@@ -177,6 +177,19 @@ static void test_steady_mass_balance(void)
                     } else {
                         ATD_CHECK_CLOSE(out.lambda, eng.p.lambda_ref, 1e-9, 0.0);
                         ATD_CHECK_CLOSE(out.injected_fuel_kg_s, fuel, 1e-12, 0.0);
+                        /* The injector inverts the wall film for any film mass, not only at
+                         * equilibrium: with the film 30 % off, the fuel reaching the cylinders
+                         * is still the demand (a steady state cannot tell). */
+                        for (int f = -1; f <= 1; f += 2) {
+                            double xf[ATD_ENG_NX];
+                            memcpy(xf, x, sizeof xf);
+                            xf[ATD_ENG_X_FILM_MASS] *= 1.0 + 0.3 * f;
+                            atd_engine_out of;
+                            atd_engine_derivatives(&eng, &m, throttles[j], w, xf, NULL, &of);
+                            ATD_CHECK(of.injected_fuel_kg_s > 0.0);
+                            ATD_CHECK_CLOSE(of.cylinder_fuel_kg_s, fuel, 1e-12, 1e-18);
+                            ATD_CHECK(fabs(of.injected_fuel_kg_s - fuel) > 1e-6 * fuel);
+                        }
                     }
                 }
             }
