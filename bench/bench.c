@@ -179,26 +179,24 @@ static int measure_evals(const bench *b, eval_costs *c)
     for (size_t k = 0; k < N_STOPS; k++) {
         atd_simulate(b->ctx, m, t, stops[k], 1.0, x, &s->solver, NULL, NULL, NULL);
         t = stops[k];
-        /* A tiny change of the flow per call keeps the compiler and the CPU from reusing a
-         * result. */
+        /* Every call at a time of its own (a few units of round-off apart): the driveline
+         * keeps its last evaluation for a second call at the same (t, x), and the compiler
+         * and the CPU must not reuse a result either. */
         double t0 = now_s();
         for (int i = 0; i < CALLS; i++) {
-            x[3] *= 1.0 + 1e-15;
-            m->ops->derivatives(m->self, t, x, f);
+            m->ops->derivatives(m->self, t + (double)i * 1e-13, x, f);
             sink += f[0];
         }
         r_rhs[k] = (now_s() - t0) / CALLS;
         t0 = now_s();
         for (int i = 0; i < CALLS; i++) {
-            x[3] *= 1.0 + 1e-15;
-            m->ops->event_indicators(m->self, t, x, g);
+            m->ops->event_indicators(m->self, t + (double)i * 1e-13, x, g);
             sink += g[0];
         }
         r_g[k] = (now_s() - t0) / CALLS;
         t0 = now_s();
         for (int i = 0; i < CALLS; i++) {
-            x[3] *= 1.0 + 1e-15;
-            m->ops->outputs(m->self, t, x, y);
+            m->ops->outputs(m->self, t + (double)i * 1e-13, x, y);
             sink += y[1];
         }
         r_y[k] = (now_s() - t0) / CALLS;
@@ -333,10 +331,11 @@ static int run_scenarios(const bench *b, const eval_costs *c)
 
 /* ---- 4. fixed step ------------------------------------------------------------------------ */
 
-/* Per-step cost of the fixed-step mode on one scenario: each repeat times every step of a
- * whole run. */
-static int run_fixed(const bench *b, const char *name)
+/* Per-step cost of the fixed-step mode on one scenario with state events handled as
+ * `events` says: each repeat times every step of a whole run. */
+static int run_fixed(const bench *b, const char *name, atd_fixed_events events)
 {
+    const char *label = events == ATD_FIXED_EVENTS_GRID ? "grid" : "located";
     atd_scenario *s = load(b, name);
     atd_assembly *a = s != NULL ? atd_assembly_create(b->ctx, s) : NULL;
     if (a == NULL) {
@@ -347,14 +346,17 @@ static int run_fixed(const bench *b, const char *name)
     atd_fixed_opts o;
     atd_fixed_opts_default(&o);
     o.step_s = FIXED_STEP_S;
+    o.events = events;
     atd_fixed *f = atd_fixed_create(b->ctx, m, &o);
     size_t n_steps = (size_t)ceil(s->duration_s / o.step_s - 1e-9);
-    int reps = b->repeat < 7 ? b->repeat : 7;
+    /* Enough runs for the per-step minima to shed the machine's noise (a run is 30-50 ms). */
+    enum { MAX_FIXED_RUNS = 21 };
+    int reps = b->repeat < MAX_FIXED_RUNS ? b->repeat : MAX_FIXED_RUNS;
     double *per = malloc(sizeof(double) * n_steps * 3);
     double *x0 = calloc(m->nx, sizeof *x0);
     int status = f == NULL || per == NULL || x0 == NULL;
     double *best = per + n_steps, *sorted = per + 2 * n_steps;
-    double worst_raw = 0.0, run_med[7];
+    double worst_raw = 0.0, run_med[MAX_FIXED_RUNS];
     long event_steps = 0;
     for (size_t i = 0; !status && i < n_steps; i++) {
         best[i] = INFINITY;
@@ -382,27 +384,30 @@ static int run_fixed(const bench *b, const char *name)
         run_med[rep] = median(sorted, n_steps);
     }
     if (status) {
-        fprintf(stderr, "atdrive-bench: fixed step %s: %s\n", name, atd_ctx_message(b->ctx));
+        fprintf(stderr, "atdrive-bench: fixed step %s (events %s): %s\n", name, label,
+                atd_ctx_message(b->ctx));
     } else {
         double med = median(run_med, (size_t)reps);
         memcpy(sorted, best, n_steps * sizeof *sorted);
         double med_best = median(sorted, n_steps);
         double worst_best = sorted[n_steps - 1];
         double p999 = sorted[(size_t)(0.999 * (double)(n_steps - 1))];
-        printf("%-22s %7.3f %7.3f %7.3f %7.3f %6.2f %8.0f %7ld\n", name, med * 1e6,
-               med_best * 1e6, p999 * 1e6, worst_best * 1e6, worst_best / med_best,
-               o.step_s / med, event_steps);
-        printf("%-22s (worst single step of all runs, with preemption: %.1f us)\n", "",
+        printf("%-22s %-7s %7.3f %7.3f %7.3f %7.3f %6.2f %8.0f %7ld\n", name, label,
+               med * 1e6, med_best * 1e6, p999 * 1e6, worst_best * 1e6,
+               worst_best / med_best, o.step_s / med, event_steps);
+        printf("%-30s (worst single step of all runs, with preemption: %.1f us)\n", "",
                worst_raw * 1e6);
-        record(b, name, "fixed_step", o.step_s, "s");
-        record(b, name, "fixed_step_cost_median", med, "s");
-        record(b, name, "fixed_step_cost_median_of_minima", med_best, "s");
-        record(b, name, "fixed_step_cost_p99_9_of_minima", p999, "s");
-        record(b, name, "fixed_step_cost_worst_of_minima", worst_best, "s");
-        record(b, name, "fixed_step_worst_over_median", worst_best / med_best, "-");
-        record(b, name, "fixed_step_cost_worst_raw", worst_raw, "s");
-        record(b, name, "fixed_step_real_time_factor", o.step_s / med, "-");
-        record(b, name, "fixed_steps_with_events", (double)event_steps, "-");
+        char what[128];
+        snprintf(what, sizeof what, "%s_events_%s", name, label);
+        record(b, what, "fixed_step", o.step_s, "s");
+        record(b, what, "fixed_step_cost_median", med, "s");
+        record(b, what, "fixed_step_cost_median_of_minima", med_best, "s");
+        record(b, what, "fixed_step_cost_p99_9_of_minima", p999, "s");
+        record(b, what, "fixed_step_cost_worst_of_minima", worst_best, "s");
+        record(b, what, "fixed_step_worst_over_median", worst_best / med_best, "-");
+        record(b, what, "fixed_step_cost_worst_raw", worst_raw, "s");
+        record(b, what, "fixed_step_real_time_factor", o.step_s / med, "-");
+        record(b, what, "fixed_steps_with_events", (double)event_steps, "-");
     }
     free(per);
     free(x0);
@@ -596,14 +601,18 @@ int main(int argc, char **argv)
         status = run_scenarios(&b, &c);
     }
     printf("\nFixed step h = %g ms (RK4, rows every output interval), cost per step in us:\n"
-           "%-22s %7s %7s %7s %7s %6s %8s %7s\n", FIXED_STEP_S * 1e3, "case", "median",
-           "med min", "p99.9", "worst", "w/med", "x real", "evt stp");
-    status |= run_fixed(&b, "fig07_accel_lockup");
-    status |= run_fixed(&b, "fig11_engine_braking");
-    status |= run_fixed(&b, "fig11_neutral_coast");
+           "%-22s %-7s %7s %7s %7s %7s %6s %8s %7s\n", FIXED_STEP_S * 1e3, "case", "events",
+           "median", "med min", "p99.9", "worst", "w/med", "x real", "evt stp");
+    static const char *const fixed_cases[] = {"fig07_accel_lockup", "fig11_engine_braking",
+                                              "fig11_neutral_coast"};
+    for (size_t i = 0; i < sizeof fixed_cases / sizeof fixed_cases[0]; i++) {
+        status |= run_fixed(&b, fixed_cases[i], ATD_FIXED_EVENTS_LOCATED);
+        status |= run_fixed(&b, fixed_cases[i], ATD_FIXED_EVENTS_GRID);
+    }
     printf("  median: median step of a run (median of the runs); med min, p99.9, worst: of the "
            "per-step minimum\n  over the runs; w/med = worst / med min; x real = h / median; "
-           "evt stp: steps with events.\n\n");
+           "evt stp: steps with events;\n  events: located inside the step or handled at the "
+           "grid point (atd_fixed_opts.events).\n\n");
     status |= run_batch(&b);
     status |= run_map(&b, times);
     free(times);

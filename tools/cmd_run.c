@@ -59,7 +59,8 @@ static int on_row(void *user, double t, const double *y, size_t ny, atd_row_kind
 
 static void run_usage(FILE *f)
 {
-    fprintf(f, "usage: atdrive run FILE [--out DIR] [--format csv|mat] [--fixed-step H] [--quiet]\n\n"
+    fprintf(f, "usage: atdrive run FILE [--out DIR] [--format csv|mat] [--fixed-step H]\n"
+               "                         [--fixed-events located|grid] [--quiet]\n\n"
                "Runs the scenario FILE and writes DIR/<scenario name>.csv (default DIR: .):\n"
                "one row per output interval plus one before and one after every event. Prints\n"
                "the mode events, the final state, solver counters and the energy audit.\n"
@@ -67,7 +68,10 @@ static void run_usage(FILE *f)
                "named after the scenario, one column vector per output, plus event_kind\n"
                "(0 sample, 1 before an event, 2 after it).\n"
                "--fixed-step H integrates with the fixed-step real-time mode (fourth-order\n"
-               "Runge-Kutta, step H seconds, events located inside the steps) instead of CVODE.\n");
+               "Runge-Kutta, step H seconds) instead of CVODE.\n"
+               "--fixed-events located (default) locates state events inside the steps; grid\n"
+               "handles them at the end of the step that detects them (up to one step late,\n"
+               "a bounded cost per step). Only with --fixed-step.\n");
 }
 
 static void print_summary(const atd_scenario *sc, const atd_run_result *r, const atd_var *vars,
@@ -103,6 +107,7 @@ static int run_command(int argc, char **argv, int parse_only)
     const char *file = NULL, *outdir = ".";
     int quiet = 0, mat = 0;
     double fixed_step_s = 0.0;
+    const char *fixed_events = NULL;
     for (int i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--help") == 0) {
             run_usage(stdout);
@@ -121,6 +126,13 @@ static int run_command(int argc, char **argv, int parse_only)
                                &fixed_step_s) != 0) {
                 return ATD_EXIT_USAGE;
             }
+        } else if (strcmp(argv[i], "--fixed-events") == 0) {
+            fixed_events = i + 1 < argc ? argv[++i] : "";
+            if (strcmp(fixed_events, "located") != 0 && strcmp(fixed_events, "grid") != 0) {
+                fprintf(stderr, "atdrive run: --fixed-events '%s': allowed located or grid\n",
+                        fixed_events);
+                return ATD_EXIT_USAGE;
+            }
         } else if (strcmp(argv[i], "--quiet") == 0) {
             quiet = 1;
         } else if (argv[i][0] != '-' && file == NULL) {
@@ -134,6 +146,10 @@ static int run_command(int argc, char **argv, int parse_only)
     if (file == NULL) {
         fprintf(stderr, "atdrive run: missing scenario FILE\n");
         run_usage(stderr);
+        return ATD_EXIT_USAGE;
+    }
+    if (fixed_events != NULL && fixed_step_s == 0.0) {
+        fprintf(stderr, "atdrive run: --fixed-events needs --fixed-step H\n");
         return ATD_EXIT_USAGE;
     }
     if (parse_only) {
@@ -182,6 +198,9 @@ static int run_command(int argc, char **argv, int parse_only)
     }
     sc->solver.cancel = &atd_cli_interrupted;
     sc->solver.fixed_step_s = fixed_step_s;
+    sc->solver.fixed_events = fixed_events != NULL && strcmp(fixed_events, "grid") == 0
+                                  ? ATD_FIXED_EVENTS_GRID
+                                  : ATD_FIXED_EVENTS_LOCATED;
     atd_run_result res;
     int rc = atd_run_scenario(ctx, sc, on_row, &st, &res);
     if (mat) {

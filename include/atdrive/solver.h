@@ -29,6 +29,15 @@ typedef enum atd_cvode_kernels {
                               benchmark compares with) */
 } atd_cvode_kernels;
 
+/** Where the fixed-step mode handles a state event (docs/performance.md compares the two). */
+typedef enum atd_fixed_events {
+    ATD_FIXED_EVENTS_LOCATED = 0, /**< at the crossing, located inside the step to
+                                       event_tol_s; event times of order h^4 (the default) */
+    ATD_FIXED_EVENTS_GRID = 1     /**< at the end of the step that detects the crossing:
+                                       event times late by up to one step, a bounded cost per
+                                       step (one integration pass and one update) */
+} atd_fixed_events;
+
 /** Solver settings. atd_solver_opts_default fills them. */
 typedef struct atd_solver_opts {
     double rtol;              /**< relative tolerance [-], > 0; default 1e-8 */
@@ -45,6 +54,8 @@ typedef struct atd_solver_opts {
                                    (atd_simulate_fixed) at this step [s] instead of CVODE; the
                                    tolerances, step limits and kernels then do not apply;
                                    default 0 */
+    atd_fixed_events fixed_events; /**< with fixed_step_s: where state events are handled;
+                                        default ATD_FIXED_EVENTS_LOCATED */
     const volatile sig_atomic_t *cancel; /**< when non-NULL and *cancel != 0 the run stops with
                                      ATD_ERR_INTERRUPTED; may be set from a signal handler */
 } atd_solver_opts;
@@ -84,13 +95,15 @@ ATD_API int atd_simulate(atd_ctx *ctx, const atd_model *model, double t0, double
  *
  * The same model, integrated with the classical fourth-order Runge-Kutta method on the grid
  * t0 + n*step_s (src/solver/fixed_step.c). Within a step the modes stay fixed. The event
- * indicators are checked at the end of every step; a sign change is located on the step's
- * cubic Hermite interpolant (Illinois method), the state there is interpolated, the model's
- * event_update is applied and the rest of the step is integrated from the event, so the grid
- * is kept. Time events split the step exactly. Rows are those of atd_simulate: a SAMPLE every
- * output interval (interpolated between grid points), PRE_EVENT and POST_EVENT rows around
- * every event, the last one at t_end. All memory is allocated by atd_fixed_create; stepping
- * never allocates. */
+ * indicators are checked at the end of every step. With ATD_FIXED_EVENTS_LOCATED (the
+ * default) a sign change is located on the step's cubic Hermite interpolant (Illinois
+ * method), the state there is interpolated, the model's event_update is applied and the rest
+ * of the step is integrated from the event, so the grid is kept. With ATD_FIXED_EVENTS_GRID
+ * the event is handled at the end of the step that detected it. Time events split the step
+ * exactly in both. Rows are those of atd_simulate: a SAMPLE every output interval
+ * (interpolated between grid points), PRE_EVENT and POST_EVENT rows around every event, the
+ * last one at t_end. All memory is allocated by atd_fixed_create; stepping never
+ * allocates. */
 
 /** Fixed-step settings. atd_fixed_opts_default fills them. */
 typedef struct atd_fixed_opts {
@@ -99,6 +112,8 @@ typedef struct atd_fixed_opts {
                                      default 1e-12 */
     int max_events_per_instant; /**< event iterations allowed at one instant; default 50 */
     long max_events;            /**< events allowed in a run (0: no limit); default 1000000 */
+    atd_fixed_events events;    /**< where state events are handled; default
+                                     ATD_FIXED_EVENTS_LOCATED */
     const volatile sig_atomic_t *cancel; /**< as in atd_solver_opts: a non-zero *cancel stops
                                               the run with ATD_ERR_INTERRUPTED */
 } atd_fixed_opts;

@@ -129,17 +129,6 @@ void atd_cpl_flags_from_roots(const atd_mech *m, const int *roots, atd_cpl_flags
     }
 }
 
-/* Activates constraint k, projecting v onto it; returns a negative value if singular. */
-static int activate(atd_mech *m, atd_con k, double *v, double *loss)
-{
-    m->active[k] = 1;
-    if (atd_mech_factor(m) != 0) {
-        return -1;
-    }
-    *loss += atd_mech_project(m, v);
-    return 0;
-}
-
 static int deactivate(atd_mech *m, atd_con k)
 {
     m->active[k] = 0;
@@ -167,8 +156,7 @@ int atd_cpl_rules(const atd_tc *tc, atd_mech *m, double t, double *v, int comman
         if (reached) {
             f->flow_zero = 0;
             f->stuck_from = m->flow;
-            v[ATD_V_Q] = 0.0;
-            return activate(m, ATD_CON_FLOW, v, event_loss_J) < 0 ? -1 : 1;
+            return atd_mech_engage(m, ATD_CON_FLOW, v, ATD_V_Q, event_loss_J) < 0 ? -1 : 1;
         }
     } else {
         double fp, fm, l0;
@@ -194,8 +182,7 @@ int atd_cpl_rules(const atd_tc *tc, atd_mech *m, double t, double *v, int comman
             }
         } else if ((f->stator_zero || v[ATD_V_S] < 0.0) && dv[ATD_V_S] <= 0.0) {
             f->stator_zero = 0;
-            v[ATD_V_S] = 0.0;
-            return activate(m, ATD_CON_STATOR, v, event_loss_J) < 0 ? -1 : 1;
+            return atd_mech_engage(m, ATD_CON_STATOR, v, ATD_V_S, event_loss_J) < 0 ? -1 : 1;
         }
         f->stator_zero = 0;
     }
@@ -222,7 +209,7 @@ int atd_cpl_rules(const atd_tc *tc, atd_mech *m, double t, double *v, int comman
     case ATD_LOCK_SLIPPING:
         if (f->slip_zero || sgn(slip) != m->lock_dir) {
             f->slip_zero = 0;
-            if (activate(m, ATD_CON_LOCK, v, event_loss_J) < 0) {
+            if (atd_mech_engage(m, ATD_CON_LOCK, v, -1, event_loss_J) < 0) {
                 return -1;
             }
             m->lock = ATD_LOCK_LOCKED;

@@ -109,6 +109,27 @@ static const char *const dl_state_names[DL_NX] = {
     "fuel_lag_kg_s", "isc_integrator", "fuel_used_kg", "engine_work_J", "fluid_loss_J",
     "slip_loss_J", "gearbox_loss_J", "road_loss_J", "brake_work_J"};
 
+typedef struct dl_eval {
+    double v[ATD_V_MAX], F[ATD_V_MAX], dv[ATD_V_MAX], lambda[ATD_CON_COUNT];
+    atd_tc_fluid fl;
+    atd_engine_out eo;
+    double deng[ATD_ENG_NX];
+    double throttle_deg, capacity_Nm, clutch_kin_Nm, roll_Nm, aero_Nm, brake_Nm;
+} dl_eval;
+
+/* The evaluation at the last (t, x) that derivatives, indicators or outputs were asked for.
+ * The fixed-step mode asks for the derivatives and the indicators at the end of every step,
+ * and after an event both solvers ask for outputs, derivatives and indicators at the same
+ * point: each such group costs one evaluation. An evaluation depends on t, on the states
+ * before DX_E_ENGINE (the accumulators after them feed nothing) and on the modes; the
+ * event update and the initial state, which change the modes, clear the memo. */
+typedef struct dl_memo {
+    int valid;
+    double t;
+    double x[DX_E_ENGINE];
+    dl_eval e;
+} dl_memo;
+
 typedef struct driveline {
     atd_ctx *ctx;
     atd_scenario s;
@@ -130,6 +151,7 @@ typedef struct driveline {
     double kinetic0_J;
     double t_last_event;
     atd_cpl_flags flags;
+    dl_memo memo;
 } driveline;
 
 static double overall_ratio(const driveline *d, int gear)
@@ -181,14 +203,6 @@ static void road_load(const driveline *d, double t, double ww, double *roll_Nm, 
     *brake_Nm = dir * atd_profile_eval(&d->s.driveline.brake_Nm, t);
 }
 
-typedef struct dl_eval {
-    double v[ATD_V_MAX], F[ATD_V_MAX], dv[ATD_V_MAX], lambda[ATD_CON_COUNT];
-    atd_tc_fluid fl;
-    atd_engine_out eo;
-    double deng[ATD_ENG_NX];
-    double throttle_deg, capacity_Nm, clutch_kin_Nm, roll_Nm, aero_Nm, brake_Nm;
-} dl_eval;
-
 /* The engine part of an evaluation: it depends on t, the crank speed and the engine states
  * only. */
 static void dl_evaluate_engine(const driveline *d, double t, const double *v,
@@ -228,19 +242,70 @@ static void dl_evaluate_state(const driveline *d, double t, const double *x, dl_
     dl_evaluate(d, t, v, x + DX_ENG, e);
 }
 
-/* Engine states currently being used in the event iteration. */
+/* The evaluation at (t, x) in the current modes, from the memo when it holds that point. */
+static const dl_eval *dl_evaluate_memo(driveline *d, double t, const double *x)
+{
+    dl_memo *m = &d->memo;
+    if (!m->valid || m->t != t || memcmp(m->x, x, sizeof m->x) != 0) {
+        dl_evaluate_state(d, t, x, &m->e);
+        m->t = t;
+        memcpy(m->x, x, sizeof m->x);
+        m->valid = 1;
+    }
+    return &m->e;
+}
+
+/* After an event update: the final pass's evaluation e becomes the memo for (t, x) when it
+ * is the evaluation of that state, i.e. when x maps back to the speeds e was evaluated at
+ * (the solvers' first call after an event asks for exactly this point). */
+static void dl_memo_seed(driveline *d, double t, const double *x, const dl_eval *e)
+{
+    double v[ATD_V_MAX];
+    atd_mech_physical(&d->mech, x, v);
+    if (memcmp(v, e->v, sizeof v) == 0) {
+        dl_memo *m = &d->memo;
+        m->e = *e;
+        m->t = t;
+        memcpy(m->x, x, sizeof m->x);
+        m->valid = 1;
+    }
+}
+
+/* The event iteration's solves: the engine states it uses and its last evaluation e.
+ * solved: e was evaluated in the current pass of the iteration, at the speeds and modes the
+ * converter rules left when they changed nothing. The engine part is kept with the time,
+ * crank speed, engine states and modes it was evaluated at. */
 typedef struct dl_solve_ctx {
     driveline *d;
     const double *x_eng;
+    int solved;
+    int engine_valid;
+    double t_eng, wp_eng, x_eng_at[ATD_ENG_NX];
+    atd_engine_modes em;
+    dl_eval e;
 } dl_solve_ctx;
 
 static int dl_solve(void *self, double t, const double *v, double *dv, double *lambda)
 {
     dl_solve_ctx *c = self;
-    dl_eval e;
-    dl_evaluate(c->d, t, v, c->x_eng, &e);
-    memcpy(dv, e.dv, sizeof e.dv);
-    memcpy(lambda, e.lambda, sizeof e.lambda);
+    const driveline *d = c->d;
+    /* The iteration repeats the solve after every mode change; the engine part (two thirds
+     * of an evaluation) depends on t, the crank speed, the engine states and the engine
+     * modes only, and most changes leave those alone. */
+    if (!(c->engine_valid && c->t_eng == t && c->wp_eng == v[ATD_V_P] &&
+          memcmp(c->x_eng_at, c->x_eng, sizeof c->x_eng_at) == 0 &&
+          memcmp(&c->em, &d->em, sizeof c->em) == 0)) {
+        dl_evaluate_engine(d, t, v, c->x_eng, &c->e);
+        c->engine_valid = 1;
+        c->t_eng = t;
+        c->wp_eng = v[ATD_V_P];
+        memcpy(c->x_eng_at, c->x_eng, sizeof c->x_eng_at);
+        c->em = d->em;
+    }
+    dl_evaluate_mech(d, t, v, &c->e);
+    c->solved = 1;
+    memcpy(dv, c->e.dv, sizeof c->e.dv);
+    memcpy(lambda, c->e.lambda, sizeof c->e.lambda);
     return 0;
 }
 
@@ -265,10 +330,8 @@ static void dl_assemble(const driveline *d, const dl_eval *e, double *dxdt)
 
 static int dl_derivatives(void *self, double t, const double *x, double *dxdt)
 {
-    const driveline *d = self;
-    dl_eval e;
-    dl_evaluate_state(d, t, x, &e);
-    dl_assemble(d, &e, dxdt);
+    driveline *d = self;
+    dl_assemble(d, dl_evaluate_memo(d, t, x), dxdt);
     return 0;
 }
 
@@ -335,20 +398,19 @@ static int dl_jacobian(void *self, double t, const double *x, const double *dxdt
 
 static int dl_indicators(void *self, double t, const double *x, double *g)
 {
-    const driveline *d = self;
-    dl_eval e;
-    dl_evaluate_state(d, t, x, &e);
-    const double *v = e.v;
-    atd_cpl_indicators(&d->tc, &d->mech, v, e.lambda, e.capacity_Nm * d->s.lockup.static_factor,
-                       g);
-    atd_engine_indicators_from(&d->eng, &d->em, e.throttle_deg, v[ATD_V_P], x + DX_ENG, &e.eo,
-                               g + DG_ENG);
+    driveline *d = self;
+    const dl_eval *e = dl_evaluate_memo(d, t, x);
+    const double *v = e->v;
+    atd_cpl_indicators(&d->tc, &d->mech, v, e->lambda,
+                       e->capacity_Nm * d->s.lockup.static_factor, g);
+    atd_engine_indicators_from(&d->eng, &d->em, e->throttle_deg, v[ATD_V_P], x + DX_ENG,
+                               &e->eo, g + DG_ENG);
     g[DG_POWER_FLOW] = d->mech.active[ATD_CON_GEAR]
-                           ? (double)d->power_dir * e.lambda[ATD_CON_GEAR] : 1.0;
+                           ? (double)d->power_dir * e->lambda[ATD_CON_GEAR] : 1.0;
     if (d->mech.active[ATD_CON_WHEEL]) {
         double hc = hold_capacity(d, t);
-        g[DG_WHEEL_A] = hc - e.lambda[ATD_CON_WHEEL];
-        g[DG_WHEEL_B] = hc + e.lambda[ATD_CON_WHEEL];
+        g[DG_WHEEL_A] = hc - e->lambda[ATD_CON_WHEEL];
+        g[DG_WHEEL_B] = hc + e->lambda[ATD_CON_WHEEL];
     } else {
         g[DG_WHEEL_A] = (double)d->wheel_dir * v[ATD_V_W];
         g[DG_WHEEL_B] = 1.0;
@@ -453,19 +515,19 @@ static int dl_input_rules(driveline *d, double t, double *v)
     return 0;
 }
 
-static int dl_late_rules(driveline *d, double t, double *v, double *x_eng, int wheel_zero)
+/* The rules after the converter's, on the evaluation e at (t, v) in the current modes. */
+static int dl_late_rules(driveline *d, double t, double *v, double *x_eng, int wheel_zero,
+                         const dl_eval *e)
 {
-    dl_eval e;
-    dl_evaluate(d, t, v, x_eng, &e);
     if (d->mech.active[ATD_CON_GEAR]) {
-        double tgb = e.lambda[ATD_CON_GEAR];
+        double tgb = e->lambda[ATD_CON_GEAR];
         if ((double)d->power_dir * tgb < 0.0) {
             d->power_dir = -d->power_dir;
             return apply_gear(d) != 0 ? -1 : 1;
         }
     }
     if (d->mech.active[ATD_CON_WHEEL]) {
-        double hold = e.lambda[ATD_CON_WHEEL];
+        double hold = e->lambda[ATD_CON_WHEEL];
         double hc = hold_capacity(d, t);
         if (fabs(hold) > hc) {
             d->wheel_dir = hold < 0.0 ? 1 : -1;
@@ -473,17 +535,14 @@ static int dl_late_rules(driveline *d, double t, double *v, double *x_eng, int w
             return atd_mech_factor(&d->mech) != 0 ? -1 : 1;
         }
     } else if ((wheel_zero || (double)d->wheel_dir * v[ATD_V_W] < 0.0) &&
-               (double)d->wheel_dir * e.dv[ATD_V_W] <= 0.0) {
-        v[ATD_V_W] = 0.0;
-        d->mech.active[ATD_CON_WHEEL] = 1;
-        if (atd_mech_factor(&d->mech) != 0) {
+               (double)d->wheel_dir * e->dv[ATD_V_W] <= 0.0) {
+        if (atd_mech_engage(&d->mech, ATD_CON_WHEEL, v, ATD_V_W, &d->event_loss_J) != 0) {
             return -1;
         }
-        d->event_loss_J += atd_mech_project(&d->mech, v);
         atd_mech_physical(&d->mech, v, v);
         return 1;
     }
-    return atd_engine_update_modes(&d->eng, &d->em, e.throttle_deg, v[ATD_V_P], x_eng);
+    return atd_engine_update_modes(&d->eng, &d->em, e->throttle_deg, v[ATD_V_P], x_eng);
 }
 
 static void dl_describe(void *self, char *buf, size_t len)
@@ -512,8 +571,25 @@ static int dl_event_update(void *self, double t, double *x, const int *roots, in
     }
     atd_cpl_flags_from_roots(&d->mech, roots, &d->flags);
     int wheel_zero = roots != NULL && roots[DG_WHEEL_A] && !d->mech.active[ATD_CON_WHEEL];
-    dl_solve_ctx sc = {d, x + DX_ENG};
+    dl_solve_ctx sc = {.d = d, .x_eng = x + DX_ENG};
+    dl_memo *mm = &d->memo;
+    if (mm->valid && mm->t == t && memcmp(mm->x, x, sizeof mm->x) == 0) {
+        /* The solver's last evaluation was at this point in the modes the update starts
+         * from (the indicators that found the event, or the row before it): its engine part
+         * serves the first solve. */
+        sc.e = mm->e;
+        sc.engine_valid = 1;
+        sc.t_eng = t;
+        sc.wp_eng = mm->e.v[ATD_V_P];
+        memcpy(sc.x_eng_at, x + DX_ENG, sizeof sc.x_eng_at);
+        sc.em = d->em;
+    }
+    mm->valid = 0;
     for (int iter = 0; iter < 100; iter++) {
+        /* The speeds as the state vector will hold them: dependent coordinates exact (a
+         * projection leaves them right to round-off only). */
+        atd_mech_physical(&d->mech, v, v);
+        sc.solved = 0;
         int c = dl_input_rules(d, t, v);
         if (c == 0) {
             double cap = capacity(d, t);
@@ -522,7 +598,13 @@ static int dl_event_update(void *self, double t, double *x, const int *roots, in
                               &d->event_loss_J);
         }
         if (c == 0) {
-            c = dl_late_rules(d, t, v, x + DX_ENG, wheel_zero);
+            /* The converter rules changed nothing, so their solve (they begin with one) holds
+             * for the modes and speeds as they are. */
+            if (!sc.solved) {
+                return atd_ctx_error(d->ctx, ATD_ERR_MODEL,
+                                     "driveline: converter rules returned without a solve");
+            }
+            c = dl_late_rules(d, t, v, x + DX_ENG, wheel_zero, &sc.e);
             wheel_zero = 0;
         }
         if (c < 0) {
@@ -532,6 +614,7 @@ static int dl_event_update(void *self, double t, double *x, const int *roots, in
         if (c == 0) {
             atd_mech_store(&d->mech, v, x);
             *x_changed = 1;
+            dl_memo_seed(d, t, x, &sc.e);
             return ATD_OK;
         }
     }
@@ -565,27 +648,26 @@ static int dl_audit(void *self, double t, const double *x, atd_energy_audit *a)
 static int dl_outputs_fn(void *self, double t, const double *x, double *y)
 {
     driveline *d = self;
-    dl_eval e;
-    dl_evaluate_state(d, t, x, &e);
-    const double *v = e.v;
+    const dl_eval *e = dl_evaluate_memo(d, t, x);
+    const double *v = e->v;
     atd_cpl_out co;
-    atd_cpl_outputs(&d->tc, &d->mech, v, e.dv, e.lambda, &e.fl, e.capacity_Nm, &co);
+    atd_cpl_outputs(&d->tc, &d->mech, v, e->dv, e->lambda, &e->fl, e->capacity_Nm, &co);
     double r = d->s.vehicle.tyre_radius_m;
     atd_energy_audit a;
     dl_audit(d, t, x, &a);
     y[DY_TIME] = t;
-    y[DY_THROTTLE] = e.throttle_deg;
+    y[DY_THROTTLE] = e->throttle_deg;
     y[DY_WE] = v[ATD_V_P];
     y[DY_NE] = v[ATD_V_P] * 30.0 / 3.14159265358979323846;
-    y[DY_TE] = e.eo.torque_Nm;
+    y[DY_TE] = e->eo.torque_Nm;
     y[DY_PM] = x[DX_ENG + ATD_ENG_X_MANIFOLD_PRESSURE];
-    y[DY_FUEL_RATE] = e.eo.injected_fuel_kg_s;
+    y[DY_FUEL_RATE] = e->eo.injected_fuel_kg_s;
     y[DY_FUEL_USED] = x[DX_ENG + ATD_ENG_X_FUEL_USED];
-    y[DY_LAMBDA] = e.eo.lambda;
+    y[DY_LAMBDA] = e->eo.lambda;
     y[DY_FUEL_CUT] = d->em.fuel_cut;
-    y[DY_ISC] = e.eo.isc_valve;
-    y[DY_AIR] = e.eo.port_flow_kg_s;
-    y[DY_POWER] = e.eo.torque_Nm * v[ATD_V_P];
+    y[DY_ISC] = e->eo.isc_valve;
+    y[DY_AIR] = e->eo.port_flow_kg_s;
+    y[DY_POWER] = e->eo.torque_Nm * v[ATD_V_P];
     y[DY_WT] = v[ATD_V_T];
     y[DY_WS] = v[ATD_V_S];
     y[DY_Q] = v[ATD_V_Q];
@@ -600,10 +682,10 @@ static int dl_outputs_fn(void *self, double t, const double *x, double *y)
     y[DY_TC] = co.clutch_Nm;
     y[DY_GEAR] = d->drive ? d->gear : 0;
     y[DY_SELECTOR] = d->drive;
-    y[DY_TGB] = d->mech.active[ATD_CON_GEAR] ? e.lambda[ATD_CON_GEAR] : 0.0;
+    y[DY_TGB] = d->mech.active[ATD_CON_GEAR] ? e->lambda[ATD_CON_GEAR] : 0.0;
     y[DY_V] = r * v[ATD_V_W];
     y[DY_VKMH] = 3.6 * r * v[ATD_V_W];
-    y[DY_ACC] = r * e.dv[ATD_V_W];
+    y[DY_ACC] = r * e->dv[ATD_V_W];
     y[DY_DIST] = x[DX_DIST];
     y[DY_E_ENG] = a.input_J;
     for (size_t i = 0; i < 7; i++) {
@@ -628,6 +710,7 @@ static const atd_model_ops dl_ops = {
 static int dl_initial_state(void *impl, double *x)
 {
     driveline *d = impl;
+    d->memo.valid = 0;
     memset(x, 0, sizeof(double) * DL_NX);
     atd_mech *m = &d->mech;
     for (int k = 0; k < ATD_CON_COUNT; k++) {

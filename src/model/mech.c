@@ -5,6 +5,9 @@
 
 #include "model/mech.h"
 
+static int small_solve(int k, double a[ATD_KKT_MAX][ATD_KKT_MAX], int nrhs,
+                       double rhs[ATD_KKT_MAX][ATD_KKT_MAX]);
+
 void atd_mech_init(atd_mech *m, const atd_tc *tc, double extra_pump_inertia_kg_m2, int n,
                    double wheel_inertia_kg_m2)
 {
@@ -24,6 +27,23 @@ void atd_mech_init(atd_mech *m, const atd_tc *tc, double extra_pump_inertia_kg_m
     m->lock_dir = 1;
     m->gear_ratio = 1.0;
     m->gear_eff = 1.0;
+    /* M^-1, column by column (M is symmetric positive definite). */
+    double a[ATD_KKT_MAX][ATD_KKT_MAX], e[ATD_KKT_MAX][ATD_KKT_MAX];
+    for (int i = 0; i < n; i++) {
+        for (int j = 0; j < n; j++) {
+            a[i][j] = m->mass[i][j];
+            e[i][j] = i == j;
+        }
+    }
+    if (small_solve(n, a, n, e) == 0) {
+        for (int i = 0; i < n; i++) {
+            for (int j = 0; j < n; j++) {
+                m->minv[i][j] = e[i][j];
+            }
+        }
+    } else {
+        m->minv_failed = 1;
+    }
 }
 
 /* Constraint row g_k and reaction column b_k of kind k. */
@@ -61,121 +81,143 @@ static void con_vectors(const atd_mech *m, int k, double g[ATD_V_MAX], double b[
     }
 }
 
-int atd_mech_factor(atd_mech *m)
+/* Solves a x = rhs for nrhs right-hand sides at once (x overwrites rhs) by Gaussian
+ * elimination with partial pivoting; a (k x k, k <= ATD_KKT_MAX) is overwritten. A pivot at
+ * or below 1e-13 of the largest entry of a means dependent rows: -1. */
+static int small_solve(int k, double a[ATD_KKT_MAX][ATD_KKT_MAX], int nrhs,
+                       double rhs[ATD_KKT_MAX][ATD_KKT_MAX])
 {
-    int n = m->n;
-    int nk = n;
-    double (*a)[ATD_KKT_MAX] = m->lu;
-    memset(m->lu, 0, sizeof m->lu);
-    for (int i = 0; i < n; i++) {
-        for (int j = 0; j < n; j++) {
-            a[i][j] = m->mass[i][j];
+    double amax = 0.0;
+    for (int r = 0; r < k; r++) {
+        for (int c = 0; c < k; c++) {
+            amax = fmax(amax, fabs(a[r][c]));
         }
     }
-    for (int k = 0; k < ATD_CON_COUNT; k++) {
-        if (!m->active[k]) {
-            continue;
-        }
-        double g[ATD_V_MAX], b[ATD_V_MAX];
-        con_vectors(m, k, g, b);
-        for (int i = 0; i < n; i++) {
-            a[i][nk] = -b[i]; /* M dv - B lambda = F */
-            a[nk][i] = g[i];
-        }
-        m->con_of_row[nk - n] = k;
-        nk++;
-    }
-    m->nk = nk;
-    /* LU with partial pivoting, in place. */
-    for (int c = 0; c < nk; c++) {
+    double tiny = 1e-13 * amax;
+    for (int c = 0; c < k; c++) {
         int p = c;
-        for (int r = c + 1; r < nk; r++) {
+        for (int r = c + 1; r < k; r++) {
             if (fabs(a[r][c]) > fabs(a[p][c])) {
                 p = r;
             }
         }
-        m->piv[c] = p;
-        if (a[p][c] == 0.0) {
+        if (!(fabs(a[p][c]) > tiny)) {
             return -1;
         }
         if (p != c) {
-            for (int j = 0; j < nk; j++) {
+            for (int j = c; j < k; j++) {
                 double t = a[c][j];
                 a[c][j] = a[p][j];
                 a[p][j] = t;
             }
+            for (int j = 0; j < nrhs; j++) {
+                double t = rhs[c][j];
+                rhs[c][j] = rhs[p][j];
+                rhs[p][j] = t;
+            }
         }
-        for (int r = c + 1; r < nk; r++) {
+        for (int r = c + 1; r < k; r++) {
             double f = a[r][c] / a[c][c];
-            a[r][c] = f;
-            for (int j = c + 1; j < nk; j++) {
+            for (int j = c + 1; j < k; j++) {
                 a[r][j] -= f * a[c][j];
             }
-        }
-    }
-    /* The solution operator: the n right-hand sides e_j at once, each with the operations
-     * lu_solve would do, so that the loop overhead and the pivot rows are shared. */
-    double (*e)[ATD_V_MAX] = m->sol;
-    memset(m->sol, 0, sizeof m->sol);
-    for (int j = 0; j < n; j++) {
-        e[j][j] = 1.0;
-    }
-    for (int c = 0; c < nk; c++) {
-        int p = m->piv[c];
-        if (p != c) {
-            for (int j = 0; j < n; j++) {
-                double t = e[c][j];
-                e[c][j] = e[p][j];
-                e[p][j] = t;
+            for (int j = 0; j < nrhs; j++) {
+                rhs[r][j] -= f * rhs[c][j];
             }
         }
     }
-    for (int r = 1; r < nk; r++) {
-        for (int k = 0; k < r; k++) {
-            for (int j = 0; j < n; j++) {
-                e[r][j] -= a[r][k] * e[k][j];
+    for (int r = k - 1; r >= 0; r--) {
+        for (int j = 0; j < nrhs; j++) {
+            double v = rhs[r][j];
+            for (int c = r + 1; c < k; c++) {
+                v -= a[r][c] * rhs[c][j];
             }
-        }
-    }
-    for (int r = nk - 1; r >= 0; r--) {
-        for (int k = r + 1; k < nk; k++) {
-            for (int j = 0; j < n; j++) {
-                e[r][j] -= a[r][k] * e[k][j];
-            }
-        }
-        for (int j = 0; j < n; j++) {
-            e[r][j] /= a[r][r];
+            rhs[r][j] = v / a[r][r];
         }
     }
     return 0;
 }
 
-static void lu_solve(const atd_mech *m, double *rhs)
+/* The rows g_k of the active constraints, in the fixed order of atd_con, with their reaction
+ * columns b_k (either may be NULL); returns how many. */
+static int active_rows(const atd_mech *m, double g[ATD_CON_COUNT][ATD_V_MAX],
+                       double b[ATD_CON_COUNT][ATD_V_MAX], int *kind)
 {
-    int nk = m->nk;
-    const double (*a)[ATD_KKT_MAX] = m->lu;
-    for (int c = 0; c < nk; c++) {
-        int p = m->piv[c];
-        if (p != c) {
-            double t = rhs[c];
-            rhs[c] = rhs[p];
-            rhs[p] = t;
+    int k = 0;
+    for (int c = 0; c < ATD_CON_COUNT; c++) {
+        if (m->active[c]) {
+            double gc[ATD_V_MAX], bc[ATD_V_MAX];
+            con_vectors(m, c, gc, bc);
+            memcpy(g[k], gc, sizeof gc);
+            if (b != NULL) {
+                memcpy(b[k], bc, sizeof bc);
+            }
+            if (kind != NULL) {
+                kind[k] = c;
+            }
+            k++;
         }
     }
-    for (int r = 1; r < nk; r++) {
-        double s = rhs[r];
-        for (int j = 0; j < r; j++) {
-            s -= a[r][j] * rhs[j];
-        }
-        rhs[r] = s;
+    return k;
+}
+
+int atd_mech_factor(atd_mech *m)
+{
+    /* M dv - B lambda = F, G dv = 0 by the Schur complement on the constant M^-1: with
+     * Y = M^-1 B and S = G Y, lambda = L F with S L = -G M^-1, and dv = (M^-1 + Y L) F.
+     * Only S (one row and column per active constraint) is factored at a mode change. */
+    int n = m->n;
+    if (m->minv_failed) {
+        return -1;
     }
-    for (int r = nk - 1; r >= 0; r--) {
-        double s = rhs[r];
-        for (int j = r + 1; j < nk; j++) {
-            s -= a[r][j] * rhs[j];
+    double g[ATD_CON_COUNT][ATD_V_MAX], b[ATD_CON_COUNT][ATD_V_MAX];
+    int k = active_rows(m, g, b, m->con_of_row);
+    m->nk = n + k;
+    double y[ATD_V_MAX][ATD_CON_COUNT];
+    for (int i = 0; i < n; i++) {
+        for (int j = 0; j < k; j++) {
+            double v = 0.0;
+            for (int l = 0; l < n; l++) {
+                v += m->minv[i][l] * b[j][l];
+            }
+            y[i][j] = v;
         }
-        rhs[r] = s / a[r][r];
     }
+    double sm[ATD_KKT_MAX][ATD_KKT_MAX], lm[ATD_KKT_MAX][ATD_KKT_MAX];
+    for (int a = 0; a < k; a++) {
+        for (int j = 0; j < k; j++) {
+            double v = 0.0;
+            for (int i = 0; i < n; i++) {
+                v += g[a][i] * y[i][j];
+            }
+            sm[a][j] = v;
+        }
+        for (int l = 0; l < n; l++) {
+            double v = 0.0;
+            for (int i = 0; i < n; i++) {
+                v += g[a][i] * m->minv[i][l];
+            }
+            lm[a][l] = -v;
+        }
+    }
+    if (k > 0 && small_solve(k, sm, n, lm) != 0) {
+        return -1;
+    }
+    for (int i = 0; i < n; i++) {
+        for (int l = 0; l < n; l++) {
+            double v = m->minv[i][l];
+            for (int j = 0; j < k; j++) {
+                v += y[i][j] * lm[j][l];
+            }
+            m->sol[i][l] = v;
+        }
+    }
+    for (int a = 0; a < k; a++) {
+        for (int l = 0; l < n; l++) {
+            m->sol[n + a][l] = lm[a][l];
+        }
+    }
+    return 0;
 }
 
 /* Row i of the solution for the right-hand side [F; 0]. */
@@ -274,22 +316,67 @@ double atd_mech_kinetic_energy(const atd_mech *m, const double *v)
     return 0.5 * e;
 }
 
-double atd_mech_project(const atd_mech *m, double *v)
+int atd_mech_engage(atd_mech *m, atd_con k, double *v, int zero_i, double *loss_J)
 {
     double before = atd_mech_kinetic_energy(m, v);
-    double rhs[ATD_KKT_MAX] = {0};
-    for (int j = 0; j < m->nk - m->n; j++) {
-        double g[ATD_V_MAX], b[ATD_V_MAX];
-        con_vectors(m, m->con_of_row[j], g, b);
-        double gv = 0.0;
-        for (int i = 0; i < m->n; i++) {
-            gv += g[i] * v[i];
-        }
-        rhs[m->n + j] = -gv;
+    m->active[k] = 1;
+    if (atd_mech_factor(m) != 0) {
+        return -1;
     }
-    lu_solve(m, rhs);
-    for (int i = 0; i < m->n; i++) {
-        v[i] += rhs[i];
+    atd_mech_project(m, v);
+    if (zero_i >= 0) {
+        v[zero_i] = 0.0;
+    }
+    *loss_J += before - atd_mech_kinetic_energy(m, v);
+    return 0;
+}
+
+double atd_mech_project(const atd_mech *m, double *v)
+{
+    /* An impulse of ideal constraints acts along their rows: M (v+ - v) = G^T mu, G v+ = 0,
+     * the M-orthogonal projection v+ = v - M^-1 G^T (G M^-1 G^T)^-1 G v, which cannot add
+     * kinetic energy. The gear's efficiency belongs to the torque it passes in steady
+     * operation, not to an impact (with it the reaction columns differ from the rows, and a
+     * projection along them could gain energy when coasting, where the wheel sees 1/eta). */
+    int n = m->n;
+    double g[ATD_CON_COUNT][ATD_V_MAX];
+    int k = active_rows(m, g, NULL, NULL);
+    if (k == 0) {
+        return 0.0;
+    }
+    double y[ATD_CON_COUNT][ATD_V_MAX]; /* M^-1 g_j */
+    double sm[ATD_KKT_MAX][ATD_KKT_MAX], mu[ATD_KKT_MAX][ATD_KKT_MAX];
+    for (int j = 0; j < k; j++) {
+        for (int i = 0; i < n; i++) {
+            double s = 0.0;
+            for (int l = 0; l < n; l++) {
+                s += m->minv[i][l] * g[j][l];
+            }
+            y[j][i] = s;
+        }
+    }
+    for (int a = 0; a < k; a++) {
+        double gv = 0.0;
+        for (int i = 0; i < n; i++) {
+            gv += g[a][i] * v[i];
+        }
+        mu[a][0] = gv;
+        for (int j = 0; j < k; j++) {
+            double s = 0.0;
+            for (int i = 0; i < n; i++) {
+                s += g[a][i] * y[j][i];
+            }
+            sm[a][j] = s;
+        }
+    }
+    if (small_solve(k, sm, 1, mu) != 0) {
+        return 0.0; /* dependent constraints: atd_mech_factor has refused this mode already */
+    }
+    double before = atd_mech_kinetic_energy(m, v);
+    for (int j = 0; j < k; j++) {
+        for (int i = 0; i < n; i++) {
+            v[i] -= y[j][i] * mu[j][0];
+        }
     }
     return before - atd_mech_kinetic_energy(m, v);
 }

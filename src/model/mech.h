@@ -54,11 +54,11 @@ typedef struct atd_mech {
     int lock_dir;                   /* slip direction sign(w_p - w_t) while SLIPPING */
     double gear_ratio;              /* overall ratio G = GR_i * FD while in gear */
     double gear_eff;                /* eta (driving) or 1/eta (coasting) while in gear */
+    double minv[ATD_V_MAX][ATD_V_MAX]; /* M^-1, formed once by atd_mech_init */
+    int minv_failed;                /* M was singular (atd_mech_factor then fails) */
     /* Factorisation of the bordered system for the current modes. */
     int nk;                         /* n + number of active constraints */
     int con_of_row[ATD_CON_COUNT];  /* constraint kind of bordered row n + j */
-    double lu[ATD_KKT_MAX][ATD_KKT_MAX];
-    int piv[ATD_KKT_MAX];
     /* The right-hand side of every solve is [F; 0], so its solution is a fixed linear map of
      * F: column j of sol is the solution for F = e_j. A right-hand side then costs one small
      * matrix-vector product instead of two triangular solves. */
@@ -83,8 +83,16 @@ double atd_mech_kinetic_energy(const atd_mech *m, const double *v);
 /* 1 when coordinate i is dependent (frozen in the state) in the current modes. */
 int atd_mech_dependent(const atd_mech *m, int i);
 /* Projects v onto the active constraints preserving the generalized momentum of the free
- * motion (a plastic impact: M (v+ - v) = G^T mu, G v+ = 0). Returns the kinetic energy lost
- * [J], >= 0. Uses the current factorisation (gear efficiency treated as 1). */
+ * motion (a plastic impact: M (v+ - v) = G^T mu, G v+ = 0, with the constraint rows as the
+ * impulse directions: the gear's efficiency does not apply to an impact). Returns the
+ * kinetic energy lost [J], >= 0 up to round-off. Solves its own symmetric bordered system
+ * (an event-time operation), independent of atd_mech_factor. */
 double atd_mech_project(const atd_mech *m, double *v);
+/* Engages constraint k at an event: activates it, refactors, projects v onto the active
+ * constraints (atd_mech_project) and then sets coordinate zero_i, which the constraint holds
+ * at rest, to exactly 0 (zero_i < 0: none). An engagement found a little late, with that
+ * coordinate already past zero, is thus an impact, not a jump of one speed: the energy it
+ * takes, added to *loss_J, is >= 0 up to round-off. Returns 0, or -1 if singular. */
+int atd_mech_engage(atd_mech *m, atd_con k, double *v, int zero_i, double *loss_J);
 
 #endif

@@ -226,12 +226,9 @@ static int rig_own_rules(rig *r, double t, double *v, int brake_zero)
         }
     } else if ((brake_zero || (double)r->turbine_dir * v[ATD_V_T] < 0.0) &&
                (double)r->turbine_dir * dv[ATD_V_T] <= 0.0) {
-        v[ATD_V_T] = 0.0;
-        r->mech.active[ATD_CON_TURBINE] = 1;
-        if (atd_mech_factor(&r->mech) != 0) {
+        if (atd_mech_engage(&r->mech, ATD_CON_TURBINE, v, ATD_V_T, &r->event_loss_J) != 0) {
             return -1;
         }
-        r->event_loss_J += atd_mech_project(&r->mech, v);
         return 1;
     }
     return 0;

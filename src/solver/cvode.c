@@ -1510,6 +1510,12 @@ static int check_opts(atd_ctx *ctx, const atd_solver_opts *o)
                              "solver fixed_step_s = %g s must be finite and >= 0 (0: CVODE)",
                              o->fixed_step_s);
     }
+    if (o->fixed_events != ATD_FIXED_EVENTS_LOCATED && o->fixed_events != ATD_FIXED_EVENTS_GRID) {
+        return atd_ctx_error(ctx, ATD_ERR_INVALID,
+                             "solver fixed_events = %d must be ATD_FIXED_EVENTS_LOCATED (%d) or "
+                             "ATD_FIXED_EVENTS_GRID (%d)", (int)o->fixed_events,
+                             (int)ATD_FIXED_EVENTS_LOCATED, (int)ATD_FIXED_EVENTS_GRID);
+    }
     if (o->kernels != ATD_CVODE_TUNED && o->kernels != ATD_CVODE_STOCK) {
         return atd_ctx_error(ctx, ATD_ERR_INVALID,
                              "solver kernels = %d must be ATD_CVODE_TUNED (%d) or "
@@ -1607,6 +1613,7 @@ void atd_solver_opts_default(atd_solver_opts *o)
         .max_events = 1000000,
         .kernels = ATD_CVODE_TUNED,
         .fixed_step_s = 0.0,
+        .fixed_events = ATD_FIXED_EVENTS_LOCATED,
         .cancel = NULL,
     };
 }
@@ -1641,6 +1648,7 @@ int atd_simulate(atd_ctx *ctx, const atd_model *model, double t0, double t_end,
         fo.step_s = r.opts.fixed_step_s;
         fo.max_events_per_instant = r.opts.max_events_per_instant;
         fo.max_events = r.opts.max_events;
+        fo.events = r.opts.fixed_events;
         fo.cancel = r.opts.cancel;
         return atd_simulate_fixed(ctx, model, t0, t_end, output_interval_s, x, &fo, row, user,
                                   stats);

@@ -21,6 +21,12 @@
  *    before t_r are emitted, x becomes the interpolant at t_r, then the PRE row,
  *    event_update(roots), the POST row; f and g are evaluated anew and the sub-step goes on
  *    from t_r to the same target, so the grid is kept.
+ *    With events = ATD_FIXED_EVENTS_GRID there is no bracketing: the sub-step is accepted
+ *    as in 4 and the event (roots from the signs at the target) is handled at its end, so a
+ *    step costs one integration pass and at most one event update whatever happens in it.
+ *    The event comes up to one sub-step late, on a state that has gone past the switching
+ *    surface by as much; the model's update projects it back (a clutch that locks sets the
+ *    slip to zero) and books the kinetic energy that takes.
  * 4. Otherwise the sub-step is accepted: samples inside it from the interpolant, then t and
  *    x move to the target. A time event there is handled as in 1.
  * An indicator that is exactly zero has no sign. It keeps its reference sign; right after an
@@ -29,8 +35,9 @@
  * without an event (CVODE treats indicators that are zero at a restart in the same way). The limits on
  * events per instant and per run are the CVODE driver's.
  *
- * Accuracy: RK4 and the Hermite interpolant are of fourth order in h, so samples and event
- * times carry errors of order h^4. Coordinates that a mode freezes have exactly zero
+ * Accuracy: RK4 and the Hermite interpolant are of fourth order in h, so samples and located
+ * event times carry errors of order h^4; with events at the grid, event times are late by up
+ * to h and the run is of first order in h across each event. Coordinates that a mode freezes have exactly zero
  * derivatives and keep their exact values (speed ratio exactly 1 while locked). There is no
  * error control: a step too large for the model's fastest dynamics shows up as a non-finite
  * derivative, which fails the run. */
@@ -408,6 +415,23 @@ static int sample_inside(atd_fixed *f, double tb, double t_stop)
     return ATD_OK;
 }
 
+/* Accepts the sub-step ending at tb: samples inside it, then its end point becomes the
+ * current state. */
+static int accept(atd_fixed *f, double tb)
+{
+    const atd_model *m = f->model;
+    int status = sample_inside(f, tb, tb);
+    if (status != ATD_OK) {
+        return status;
+    }
+    memcpy(f->x, f->x1, m->nx * sizeof *f->x);
+    memcpy(f->f, f->f1, m->nx * sizeof *f->f);
+    memcpy(f->g, f->g1, m->ng * sizeof *f->g);
+    atd_root_adopt(&f->rs, f->g);
+    f->t = tb;
+    return ATD_OK;
+}
+
 /* ---- public ------------------------------------------------------------------------------ */
 
 void atd_fixed_opts_default(atd_fixed_opts *o)
@@ -420,6 +444,7 @@ void atd_fixed_opts_default(atd_fixed_opts *o)
         .event_tol_s = 1e-12,
         .max_events_per_instant = 50,
         .max_events = 1000000,
+        .events = ATD_FIXED_EVENTS_LOCATED,
         .cancel = NULL,
     };
 }
@@ -444,6 +469,12 @@ static int check(atd_ctx *ctx, const atd_model *m, const atd_fixed_opts *o)
     if (!(o->event_tol_s > 0.0) || !isfinite(o->event_tol_s)) {
         return atd_ctx_error(ctx, ATD_ERR_INVALID,
                              "fixed event_tol_s = %g s must be finite and > 0", o->event_tol_s);
+    }
+    if (o->events != ATD_FIXED_EVENTS_LOCATED && o->events != ATD_FIXED_EVENTS_GRID) {
+        return atd_ctx_error(ctx, ATD_ERR_INVALID,
+                             "fixed events = %d must be ATD_FIXED_EVENTS_LOCATED (%d) or "
+                             "ATD_FIXED_EVENTS_GRID (%d)", (int)o->events,
+                             (int)ATD_FIXED_EVENTS_LOCATED, (int)ATD_FIXED_EVENTS_GRID);
     }
     if (o->max_events_per_instant < 1 || o->max_events < 0) {
         return atd_ctx_error(ctx, ATD_ERR_INVALID,
@@ -614,7 +645,21 @@ int atd_fixed_step(atd_fixed *f)
         if (status != ATD_OK) {
             return status;
         }
-        if (m->ng > 0 && atd_root_crossed(&f->rs, f->g1)) {
+        int crossed = m->ng > 0 && atd_root_crossed(&f->rs, f->g1);
+        if (crossed && f->opts.events == ATD_FIXED_EVENTS_GRID) {
+            atd_root_directions(&f->rs, f->g1, f->roots);
+            status = accept(f, tb);
+            if (status != ATD_OK) {
+                return status;
+            }
+            int with_time = te - tb <= same_instant_tol(tb);
+            status = handle_event(f, with_time ? fmax(tb, te) : tb, f->roots, with_time);
+            if (status != ATD_OK) {
+                return status;
+            }
+            continue;
+        }
+        if (crossed) {
             double tr;
             status = locate(f, tb, &tr);
             if (status == ATD_OK) {
@@ -631,16 +676,10 @@ int atd_fixed_step(atd_fixed *f)
             }
             continue;
         }
-        status = sample_inside(f, tb, tb);
+        status = accept(f, tb);
         if (status != ATD_OK) {
             return status;
         }
-        /* The sub-step is accepted: its end point becomes the current state. */
-        memcpy(f->x, f->x1, m->nx * sizeof *f->x);
-        memcpy(f->f, f->f1, m->nx * sizeof *f->f);
-        memcpy(f->g, f->g1, m->ng * sizeof *f->g);
-        atd_root_adopt(&f->rs, f->g);
-        f->t = tb;
         /* The time event the sub-step stopped at (asked for before the step). */
         if (te - tb <= same_instant_tol(tb)) {
             status = handle_event(f, fmax(tb, te), NULL, 1);

@@ -78,6 +78,13 @@ int atd_root_crossed(const atd_root_search *s, const double *g)
     return any;
 }
 
+void atd_root_directions(const atd_root_search *s, const double *g, int *roots)
+{
+    for (size_t i = 0; i < s->ng; i++) {
+        roots[i] = crossed_one(s, i, g[i]) ? -s->sref[i] : 0;
+    }
+}
+
 int atd_root_locate(const atd_root_search *s, double tlo, double thi, double tol, double *glo,
                     double *ghi, double *gi, atd_root_eval_fn eval, void *user, double *tr,
                     int *roots, int *at_last)
@@ -141,9 +148,7 @@ int atd_root_locate(const atd_root_search *s, double tlo, double thi, double tol
             side = 2;
         }
     }
-    for (size_t i = 0; i < ng; i++) {
-        roots[i] = crossed_one(s, i, ghi[i]) ? -s->sref[i] : 0;
-    }
+    atd_root_directions(s, ghi, roots);
     *tr = thi;
     return ATD_OK;
 }

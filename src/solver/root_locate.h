@@ -38,6 +38,9 @@ void atd_root_adopt(atd_root_search *s, const double *g);
 void atd_root_wake(atd_root_search *s, double *glo, const double *gplus);
 /* Whether some indicator with a reference sign has crossed in g. */
 int atd_root_crossed(const atd_root_search *s, const double *g);
+/* roots[i] = -sref[i] (+1 upward, -1 downward) for the indicators that have crossed in g,
+ * 0 for the others. */
+void atd_root_directions(const atd_root_search *s, const double *g, int *roots);
 
 /* Brackets the first crossing in [tlo, thi] by the Illinois method (after CVODE's
  * cvRootfind) until the bracket is at most tol wide. glo and ghi hold the indicators at tlo

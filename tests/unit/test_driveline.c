@@ -1,12 +1,14 @@
 /* Driveline: the paper's acceleration and engine-braking experiments (Figs. 7-13) asserted
  * with numbers, the bare-vehicle coast-down against its analytic solution, energy balance of
- * every run, and bounded event counts on a long mixed run. */
+ * every run, bounded event counts on a long mixed run, and the evaluation the model keeps
+ * for a second call at the same point: never stale, bit for bit a fresh evaluation. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "atdrive/assembly.h"
 #include "atdrive/scenario.h"
+#include "atdrive/solver.h"
 #include "atdrive/status.h"
 #include "test_rows.h"
 #include "test_util.h"
@@ -309,9 +311,108 @@ static void test_brake_to_stop(atd_ctx *ctx)
     atd_scenario_destroy(s);
 }
 
+/* ---- the model's memo of its last evaluation ---------------------------------------- */
+
+enum { MEMO_MAX = 64 };
+
+typedef struct memo_check {
+    const atd_model *m;
+    atd_fixed *f;
+    long compared, differ;
+} memo_check;
+
+/* Calls fn at (t, x) twice: as it comes (maybe served by the memo), then after a call at
+ * another time has replaced the memo (fresh); counts differing results. */
+static void compare_fresh(memo_check *c, double t, const double *x)
+{
+    const atd_model *m = c->m;
+    double a[MEMO_MAX], b[MEMO_MAX], scratch[MEMO_MAX];
+    for (int fn = 0; fn < 3; fn++) {
+        size_t n = fn == 0 ? m->nx : fn == 1 ? m->ng : m->ny;
+        for (int pass = 0; pass < 2; pass++) {
+            double *out = pass == 0 ? a : b;
+            if (pass == 1) {
+                m->ops->derivatives(m->self, t + 1e-7, x, scratch);
+            }
+            if (fn == 0) {
+                m->ops->derivatives(m->self, t, x, out);
+            } else if (fn == 1) {
+                m->ops->event_indicators(m->self, t, x, out);
+            } else {
+                m->ops->outputs(m->self, t, x, out);
+            }
+        }
+        c->compared++;
+        c->differ += memcmp(a, b, n * sizeof *a) != 0;
+    }
+}
+
+/* The rows before and after an event are made from the integrator's own state, right after
+ * an event update (the solvers then ask the model at the post-event point again). */
+static int memo_row(void *user, double t, const double *y, size_t ny, atd_row_kind kind)
+{
+    memo_check *c = user;
+    if (kind != ATD_ROW_SAMPLE && c->f != NULL) {
+        const atd_model *m = c->m;
+        double fresh[MEMO_MAX], scratch[MEMO_MAX];
+        const double *x = atd_fixed_state(c->f);
+        m->ops->derivatives(m->self, t + 1e-7, x, scratch);
+        m->ops->outputs(m->self, t, x, fresh);
+        c->compared++;
+        c->differ += memcmp(fresh, y, ny * sizeof *y) != 0;
+        compare_fresh(c, t, x);
+    }
+    return 0;
+}
+
+static void test_memo(atd_ctx *ctx, atd_fixed_events events)
+{
+    atd_scenario *s = rows_load(ctx, "fig11_engine_braking.cfg");
+    atd_assembly *a = s != NULL ? atd_assembly_create(ctx, s) : NULL;
+    ATD_CHECK(a != NULL);
+    if (a == NULL) {
+        atd_scenario_destroy(s);
+        return;
+    }
+    const atd_model *m = atd_assembly_model(a);
+    ATD_CHECK(m->nx <= MEMO_MAX && m->ng <= MEMO_MAX && m->ny <= MEMO_MAX);
+    double x0[MEMO_MAX];
+    ATD_CHECK_STATUS(atd_assembly_initial_state(a, x0), ATD_OK);
+    atd_fixed_opts o;
+    atd_fixed_opts_default(&o);
+    o.events = events;
+    memo_check c = {.m = m};
+    c.f = atd_fixed_create(ctx, m, &o);
+    ATD_CHECK(c.f != NULL);
+    long steps = 0, events_seen = 0;
+    if (c.f != NULL) {
+        int rc = atd_fixed_start(c.f, 0.0, 30.0, 0.1, x0, memo_row, &c);
+        /* Every step end: the integrator has just asked for the derivatives and the
+         * indicators there. */
+        while (rc == ATD_OK && atd_fixed_time(c.f) < 30.0) {
+            rc = atd_fixed_step(c.f);
+            compare_fresh(&c, atd_fixed_time(c.f), atd_fixed_state(c.f));
+            steps++;
+        }
+        ATD_CHECK_STATUS(rc, ATD_OK);
+        atd_solver_stats st;
+        atd_fixed_get_stats(c.f, &st);
+        events_seen = st.state_events + st.time_events;
+    }
+    printf("memo (%s events): %ld comparisons over %ld steps and %ld events, %ld differ\n",
+           events == ATD_FIXED_EVENTS_GRID ? "grid" : "located", c.compared, steps,
+           events_seen, c.differ);
+    ATD_CHECK(steps == 30000 && events_seen >= 10 && c.differ == 0);
+    atd_fixed_destroy(c.f);
+    atd_assembly_destroy(a);
+    atd_scenario_destroy(s);
+}
+
 int main(void)
 {
     atd_ctx *ctx = atd_ctx_create();
+    test_memo(ctx, ATD_FIXED_EVENTS_LOCATED);
+    test_memo(ctx, ATD_FIXED_EVENTS_GRID);
     test_acceleration(ctx);
     test_engine_braking(ctx);
     test_coast_down(ctx);

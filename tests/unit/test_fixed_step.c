@@ -4,7 +4,11 @@
  * scenarios at h = 1 ms against CVODE at rtol = atol = 1e-10: final speeds within 1e-3
  * relative (in fact about 1e-9), every shift, lock and stator event within one step of
  * CVODE's (in fact 1e-8 s), the energy balance closed to 1e-6 of the work and the speed
- * ratio exactly 1 while the clutch is locked; and the CLI's --fixed-step option. */
+ * ratio exactly 1 while the clutch is locked. The same with state events handled at the grid
+ * (ATD_FIXED_EVENTS_GRID): bounces at the first grid point past the floor at the cost of one
+ * pass per step, and the paper scenarios with the same mode changes, each at most a few
+ * steps from CVODE's, final speeds within 1e-3 (in fact 5e-5) and no energy gained at an
+ * event. And the CLI's --fixed-step and --fixed-events options. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <signal.h>
@@ -321,6 +325,60 @@ static void test_time_events(atd_ctx *ctx)
     free(rec);
 }
 
+/* Events at the grid: each bounce is handled at the first grid point after the ball has
+ * passed the floor, where it is put back on the floor; a step costs one integration pass
+ * whatever happens in it. */
+static void test_ball_grid(atd_ctx *ctx)
+{
+    ball b = {.g_m_s2 = 9.80665, .e = 0.7312, .clamp = 1};
+    atd_model m = ball_model(&b, ctx);
+    recorder *rec = calloc(1, sizeof *rec);
+    atd_fixed_opts o;
+    atd_fixed_opts_default(&o);
+    o.step_s = 0.01;
+    o.events = ATD_FIXED_EVENTS_GRID;
+    double x[2] = {BALL_H0_M, 0.0};
+    atd_solver_stats st;
+    ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.0, BALL_T_END_S, 0.1, x, &o, record_row,
+                                        rec, &st), ATD_OK);
+    double t_first = sqrt(2.0 * BALL_H0_M / b.g_m_s2);
+    size_t found = 0;
+    for (size_t i = 0; i + 1 < rec->n && i < MAX_ROWS; i++) {
+        if (rec->kind[i] != ATD_ROW_PRE_EVENT) {
+            continue;
+        }
+        double k = rec->t[i] / o.step_s;
+        ATD_CHECK(fabs(k - round(k)) <= 1e-9);
+        ATD_CHECK(rec->y[i][0] < 0.0 && rec->y[i][0] > -b.g_m_s2 * o.step_s * 0.5);
+        ATD_CHECK(rec->kind[i + 1] == ATD_ROW_POST_EVENT && rec->y[i + 1][0] == 0.0 &&
+                  rec->y[i + 1][1] > 0.0);
+        if (found == 0) {
+            ATD_CHECK(rec->t[i] > t_first && rec->t[i] <= t_first + o.step_s);
+        }
+        found++;
+    }
+    ATD_CHECK(found >= 5 && found == (size_t)b.n_bounces && st.state_events == (long)found);
+    /* Four derivatives per step (the last is the next step's first), one at the start and
+     * one after every event: nothing is integrated twice. */
+    ATD_CHECK(st.steps == 350 && st.rhs_evals == 4 * st.steps + 1 + st.state_events);
+    ATD_CHECK(b.n_rhs == st.rhs_evals);
+    free(rec);
+
+    /* A value outside the enumeration is refused, by the fixed-step API and by
+     * atd_simulate. */
+    o.events = (atd_fixed_events)7;
+    ATD_CHECK(atd_fixed_create(ctx, &m, &o) == NULL);
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "ATD_FIXED_EVENTS_GRID"));
+    atd_solver_opts so;
+    atd_solver_opts_default(&so);
+    so.fixed_step_s = 0.01;
+    so.fixed_events = (atd_fixed_events)7;
+    x[0] = BALL_H0_M;
+    x[1] = 0.0;
+    ATD_CHECK_STATUS(atd_simulate(ctx, &m, 0.0, 1.0, 0.1, x, &so, NULL, NULL, NULL),
+                     ATD_ERR_INVALID);
+}
+
 /* ---- the paper scenarios against CVODE -------------------------------------------------- */
 
 static const char *const mode_names[] = {"stator_held", "flow_mode", "lockup_state",
@@ -371,7 +429,9 @@ static int watch_row(void *user, double t, const double *y, size_t ny, atd_row_k
     return 0;
 }
 
-static void test_paper(atd_ctx *ctx, const char *name)
+/* max_dt_s: the largest difference of a mode change's time from CVODE's. */
+static void test_paper(atd_ctx *ctx, const char *name, atd_fixed_events events,
+                       double max_dt_s)
 {
     char path[1024];
     snprintf(path, sizeof path, "%s/scenarios/%s.cfg", ATD_SOURCE_DIR, name);
@@ -387,6 +447,7 @@ static void test_paper(atd_ctx *ctx, const char *name)
     atd_scenario cs = *s, fs = *s;
     cs.solver.rtol = cs.solver.atol = 1e-10;
     fs.solver.fixed_step_s = 1e-3;
+    fs.solver.fixed_events = events;
     watch *w[2] = {&wc, &wf};
     const atd_scenario *sc[2] = {&cs, &fs};
     atd_run_result *res[2] = {&rc, &rf};
@@ -417,9 +478,16 @@ static void test_paper(atd_ctx *ctx, const char *name)
             worst_dt = fmax(worst_dt, fabs(wc.t_change[i] - wf.t_change[i]));
         }
     }
-    ATD_CHECK(worst_dt <= 1e-3);
-    printf("%s at h = 1 ms: final %s %.3e relative from CVODE, mode changes %zu (worst time "
-           "difference %.1e s), energy residual %.1e, %ld locked rows all with SR = 1\n", name,
+    ATD_CHECK(worst_dt <= max_dt_s);
+    /* What the velocity projections at events took is never negative. */
+    for (size_t i = 0; i < rf.audit.n_terms; i++) {
+        if (strcmp(rf.audit.terms[i].name, "event_loss_J") == 0) {
+            ATD_CHECK(rf.audit.terms[i].value_J >= -1e-9 * rf.audit.input_J);
+        }
+    }
+    printf("%s at h = 1 ms, events %s: final %s %.3e relative from CVODE, mode changes %zu "
+           "(worst time difference %.1e s), energy residual %.1e, %ld locked rows all with "
+           "SR = 1\n", name, events == ATD_FIXED_EVENTS_GRID ? "at the grid" : "located",
            speed, dv, wf.n_changes, worst_dt, res_rel, wf.locked_rows);
     atd_scenario_destroy(s);
 }
@@ -452,6 +520,18 @@ static void test_cli(void)
                   ATD_BINARY_DIR "/tests/fixed_step_cli", out, sizeof out) == 2);
     ATD_CHECK(atd_test_contains(out, "--fixed-step"));
     ATD_CHECK(cli("run --help", out, sizeof out) == 0 && atd_test_contains(out, "--fixed-step H"));
+    ATD_CHECK(atd_test_contains(out, "--fixed-events located|grid"));
+    ATD_CHECK(cli("run " ATD_SOURCE_DIR "/scenarios/fig04_rig_lockup.cfg --fixed-step 1e-3 "
+                  "--fixed-events grid --out " ATD_BINARY_DIR "/tests/fixed_step_cli --quiet",
+                  out, sizeof out) == 0);
+    ATD_CHECK(atd_test_contains(out, "5000 steps") && atd_test_contains(out, "fig04_rig_lockup.csv"));
+    ATD_CHECK(cli("run " ATD_SOURCE_DIR "/scenarios/fig04_rig_lockup.cfg --fixed-step 1e-3 "
+                  "--fixed-events nearest --out " ATD_BINARY_DIR "/tests/fixed_step_cli",
+                  out, sizeof out) == 2);
+    ATD_CHECK(atd_test_contains(out, "'nearest': allowed located or grid"));
+    ATD_CHECK(cli("run " ATD_SOURCE_DIR "/scenarios/fig04_rig_lockup.cfg --fixed-events grid "
+                  "--out " ATD_BINARY_DIR "/tests/fixed_step_cli", out, sizeof out) == 2);
+    ATD_CHECK(atd_test_contains(out, "--fixed-events needs --fixed-step"));
 }
 
 int main(void)
@@ -462,6 +542,7 @@ int main(void)
     }
     test_decay(ctx);
     test_ball(ctx);
+    test_ball_grid(ctx);
     test_time_events(ctx);
     test_zero_start(ctx);
     test_cli();
@@ -469,7 +550,10 @@ int main(void)
                                         "fig07_accel_lockup", "fig07_accel_no_lockup",
                                         "fig11_engine_braking", "fig11_neutral_coast"};
     for (size_t i = 0; i < sizeof paper / sizeof paper[0]; i++) {
-        test_paper(ctx, paper[i]);
+        test_paper(ctx, paper[i], ATD_FIXED_EVENTS_LOCATED, 1e-3);
+        /* At the grid an event is up to one step late, and one that a late event sets off
+         * (a clutch locking after a late engagement) up to a step more. */
+        test_paper(ctx, paper[i], ATD_FIXED_EVENTS_GRID, 3e-3);
     }
     atd_ctx_destroy(ctx);
     ATD_TEST_END();
