@@ -76,6 +76,10 @@ struct atd_fixed {
 
     /* Workspace, nx each: state, derivative, Runge-Kutta stages, sub-step end point. */
     double *x, *f, *xs, *k2, *k3, *k4, *x1, *f1, *xi;
+    /* f1 not yet evaluated (at time t_f1): a sub-step that ends at a time event needs it only
+     * for its interpolant, since the event update evaluates the derivatives afresh. */
+    int f1_pending;
+    double t_f1;
     /* ng each: indicators at t, at the target, at a trial time; reference signs; roots. */
     double *g, *g1, *gi, *glo;
     int *sref;
@@ -301,7 +305,17 @@ static void hermite(size_t n, double theta, double h, const double *xa, const do
     }
 }
 
-/* The state of the sub-step [f->t, tb] at time t into out. */
+/* f1, where rk4 left it pending. */
+static int ensure_f1(atd_fixed *f)
+{
+    if (!f->f1_pending) {
+        return ATD_OK;
+    }
+    f->f1_pending = 0;
+    return derivatives(f, f->t_f1, f->x1, f->f1);
+}
+
+/* The state of the sub-step [f->t, tb] at time t into out (f1 evaluated: ensure_f1). */
 static void interpolate(atd_fixed *f, double tb, double t, double *out)
 {
     double h = tb - f->t;
@@ -313,6 +327,7 @@ static void interpolate(atd_fixed *f, double tb, double t, double *out)
  * just below it: the model's inputs are right-continuous, and the value they jump to at the
  * event belongs after the event update, not to the sub-step leading to it (evaluated at the
  * event itself, a throttle snap would leak into the last stage and cost a first-order error).
+ * f1 is then left pending (ensure_f1): only an interpolation inside the sub-step needs it.
  * The indicators keep the event time, so a crossing exactly there is still found. */
 static int rk4(atd_fixed *f, double h, int at_event)
 {
@@ -340,7 +355,9 @@ static int rk4(atd_fixed *f, double h, int at_event)
     for (size_t i = 0; status == ATD_OK && i < n; i++) {
         f->x1[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
     }
-    if (status == ATD_OK) {
+    f->f1_pending = at_event;
+    f->t_f1 = t_end_stage;
+    if (status == ATD_OK && !at_event) {
         status = derivatives(f, t_end_stage, f->x1, f->f1);
     }
     if (status == ATD_OK) {
@@ -354,6 +371,10 @@ static int rk4(atd_fixed *f, double h, int at_event)
 static int indicators_inside(void *user, double t, double *g)
 {
     atd_fixed *f = user;
+    int status = ensure_f1(f);
+    if (status != ATD_OK) {
+        return status;
+    }
     interpolate(f, f->tb, t, f->xi);
     return indicators(f, t, f->xi, g);
 }
@@ -369,7 +390,11 @@ static int locate(atd_fixed *f, double tb, double *tr)
     double tol = fmax(f->opts.event_tol_s, 8.0 * DBL_EPSILON * fabs(tb));
     int at_last = 0;
     f->tb = tb;
-    int status = atd_root_locate(&f->rs, f->t, tb, tol, f->glo, f->g1, f->gi,
+    int status = ensure_f1(f);
+    if (status != ATD_OK) {
+        return status;
+    }
+    status = atd_root_locate(&f->rs, f->t, tb, tol, f->glo, f->g1, f->gi,
                                  indicators_inside, f, tr, f->roots, &at_last);
     if (status == ATD_OK && !at_last) {
         interpolate(f, tb, *tr, f->xi);
@@ -403,10 +428,14 @@ static int sample_inside(atd_fixed *f, double tb, double t_stop)
 {
     while (!f->finished && f->t_out < t_stop - same_instant_tol(t_stop)) {
         double ts = f->t_out;
+        int status = ATD_OK;
         if (f->row != NULL) {
+            status = ensure_f1(f);
             interpolate(f, tb, ts, f->xs);
         }
-        int status = emit(f, ts, f->xs, ATD_ROW_SAMPLE);
+        if (status == ATD_OK) {
+            status = emit(f, ts, f->xs, ATD_ROW_SAMPLE);
+        }
         if (status != ATD_OK) {
             return status;
         }
@@ -416,7 +445,8 @@ static int sample_inside(atd_fixed *f, double tb, double t_stop)
 }
 
 /* Accepts the sub-step ending at tb: samples inside it, then its end point becomes the
- * current state. */
+ * current state. A pending f1 (the sub-step ends at a time event) stays so: the event that
+ * follows at once evaluates the derivatives afresh. */
 static int accept(atd_fixed *f, double tb)
 {
     const atd_model *m = f->model;
@@ -425,7 +455,9 @@ static int accept(atd_fixed *f, double tb)
         return status;
     }
     memcpy(f->x, f->x1, m->nx * sizeof *f->x);
-    memcpy(f->f, f->f1, m->nx * sizeof *f->f);
+    if (!f->f1_pending) {
+        memcpy(f->f, f->f1, m->nx * sizeof *f->f);
+    }
     memcpy(f->g, f->g1, m->ng * sizeof *f->g);
     atd_root_adopt(&f->rs, f->g);
     f->t = tb;
