@@ -331,11 +331,77 @@ static int run_scenarios(const bench *b, const eval_costs *c)
 
 /* ---- 4. fixed step ------------------------------------------------------------------------ */
 
-/* Per-step cost of the fixed-step mode on one scenario with state events handled as
- * `events` says: each repeat times every step of a whole run. */
-static int run_fixed(const bench *b, const char *name, atd_fixed_events events)
+enum { FIXED_MAX_RUNS = 31 };
+
+/* Timings of one event policy in run_fixed. */
+typedef struct fixed_case {
+    atd_fixed_events events;
+    const char *label;
+    atd_fixed *f;
+    double *per, *best; /* per step: this run, minimum over the runs */
+    double worst_raw;
+    double run_med[FIXED_MAX_RUNS];
+    long event_steps;
+} fixed_case;
+
+/* One timed run of fc: every step of a whole run. */
+static int fixed_run(atd_assembly *a, const atd_scenario *s, fixed_case *fc, size_t n_steps,
+                     int rep, double *x0, double *sorted)
 {
-    const char *label = events == ATD_FIXED_EVENTS_GRID ? "grid" : "located";
+    atd_assembly_initial_state(a, x0);
+    int status = atd_fixed_start(fc->f, s->t_start_s, s->t_start_s + s->duration_s,
+                                 s->output_interval_s, x0, discard_row, NULL) != ATD_OK;
+    long events_before = 0;
+    for (size_t i = 0; !status && i < n_steps; i++) {
+        double t0 = now_s();
+        status = atd_fixed_step(fc->f) != ATD_OK;
+        fc->per[i] = now_s() - t0;
+        fc->best[i] = fmin(fc->best[i], fc->per[i]);
+        fc->worst_raw = fmax(fc->worst_raw, fc->per[i]);
+        if (rep == 0) {
+            atd_solver_stats st;
+            atd_fixed_get_stats(fc->f, &st);
+            long ev = st.state_events + st.time_events;
+            fc->event_steps += ev != events_before;
+            events_before = ev;
+        }
+    }
+    memcpy(sorted, fc->per, n_steps * sizeof *sorted);
+    fc->run_med[rep] = median(sorted, n_steps);
+    return status;
+}
+
+static void fixed_report(const bench *b, const char *name, fixed_case *fc, size_t n_steps,
+                         int reps, double *sorted)
+{
+    double med = median(fc->run_med, (size_t)reps);
+    memcpy(sorted, fc->best, n_steps * sizeof *sorted);
+    double med_best = median(sorted, n_steps);
+    double worst_best = sorted[n_steps - 1];
+    double p999 = sorted[(size_t)(0.999 * (double)(n_steps - 1))];
+    printf("%-22s %-7s %7.3f %7.3f %7.3f %7.3f %6.2f %8.0f %7ld\n", name, fc->label,
+           med * 1e6, med_best * 1e6, p999 * 1e6, worst_best * 1e6, worst_best / med_best,
+           FIXED_STEP_S / med, fc->event_steps);
+    printf("%-30s (worst single step of all runs, with preemption: %.1f us)\n", "",
+           fc->worst_raw * 1e6);
+    char what[128];
+    snprintf(what, sizeof what, "%s_events_%s", name, fc->label);
+    record(b, what, "fixed_step", FIXED_STEP_S, "s");
+    record(b, what, "fixed_step_cost_median", med, "s");
+    record(b, what, "fixed_step_cost_median_of_minima", med_best, "s");
+    record(b, what, "fixed_step_cost_p99_9_of_minima", p999, "s");
+    record(b, what, "fixed_step_cost_worst_of_minima", worst_best, "s");
+    record(b, what, "fixed_step_worst_over_median", worst_best / med_best, "-");
+    record(b, what, "fixed_step_cost_worst_raw", fc->worst_raw, "s");
+    record(b, what, "fixed_step_real_time_factor", FIXED_STEP_S / med, "-");
+    record(b, what, "fixed_steps_with_events", (double)fc->event_steps, "-");
+}
+
+/* Per-step cost of the fixed-step mode on one scenario, with state events located and at
+ * the grid: the runs of the two alternate, so that both see the same load, and each step's
+ * minimum over the runs sheds preemption and the machine's slower spells. */
+static int run_fixed(const bench *b, const char *name)
+{
     atd_scenario *s = load(b, name);
     atd_assembly *a = s != NULL ? atd_assembly_create(b->ctx, s) : NULL;
     if (a == NULL) {
@@ -343,75 +409,45 @@ static int run_fixed(const bench *b, const char *name, atd_fixed_events events)
         return 1;
     }
     const atd_model *m = atd_assembly_model(a);
-    atd_fixed_opts o;
-    atd_fixed_opts_default(&o);
-    o.step_s = FIXED_STEP_S;
-    o.events = events;
-    atd_fixed *f = atd_fixed_create(b->ctx, m, &o);
-    size_t n_steps = (size_t)ceil(s->duration_s / o.step_s - 1e-9);
-    /* Enough runs for the per-step minima to shed the machine's noise (a run is 30-50 ms). */
-    enum { MAX_FIXED_RUNS = 21 };
-    int reps = b->repeat < MAX_FIXED_RUNS ? b->repeat : MAX_FIXED_RUNS;
-    double *per = malloc(sizeof(double) * n_steps * 3);
+    size_t n_steps = (size_t)ceil(s->duration_s / FIXED_STEP_S - 1e-9);
+    /* Enough runs for the per-step minima (a run is 30-50 ms). */
+    int reps = b->repeat < FIXED_MAX_RUNS ? b->repeat : FIXED_MAX_RUNS;
+    fixed_case fc[2] = {{.events = ATD_FIXED_EVENTS_LOCATED, .label = "located"},
+                        {.events = ATD_FIXED_EVENTS_GRID, .label = "grid"}};
+    double *mem = malloc(sizeof(double) * n_steps * 5);
     double *x0 = calloc(m->nx, sizeof *x0);
-    int status = f == NULL || per == NULL || x0 == NULL;
-    double *best = per + n_steps, *sorted = per + 2 * n_steps;
-    double worst_raw = 0.0, run_med[MAX_FIXED_RUNS];
-    long event_steps = 0;
-    for (size_t i = 0; !status && i < n_steps; i++) {
-        best[i] = INFINITY;
+    int status = mem == NULL || x0 == NULL;
+    double *sorted = status ? NULL : mem + 4 * n_steps;
+    for (int c = 0; c < 2 && !status; c++) {
+        atd_fixed_opts o;
+        atd_fixed_opts_default(&o);
+        o.step_s = FIXED_STEP_S;
+        o.events = fc[c].events;
+        fc[c].f = atd_fixed_create(b->ctx, m, &o);
+        fc[c].per = mem + (size_t)(2 * c) * n_steps;
+        fc[c].best = fc[c].per + n_steps;
+        for (size_t i = 0; i < n_steps; i++) {
+            fc[c].best[i] = INFINITY;
+        }
+        status = fc[c].f == NULL;
     }
     for (int rep = 0; !status && rep < reps; rep++) {
-        atd_assembly_initial_state(a, x0);
-        status = atd_fixed_start(f, s->t_start_s, s->t_start_s + s->duration_s,
-                                 s->output_interval_s, x0, discard_row, NULL) != ATD_OK;
-        long events_before = 0;
-        for (size_t i = 0; !status && i < n_steps; i++) {
-            double t0 = now_s();
-            status = atd_fixed_step(f) != ATD_OK;
-            per[i] = now_s() - t0;
-            best[i] = fmin(best[i], per[i]);
-            worst_raw = fmax(worst_raw, per[i]);
-            if (rep == 0) {
-                atd_solver_stats st;
-                atd_fixed_get_stats(f, &st);
-                long ev = st.state_events + st.time_events;
-                event_steps += ev != events_before;
-                events_before = ev;
-            }
+        for (int c = 0; c < 2 && !status; c++) {
+            status = fixed_run(a, s, &fc[c], n_steps, rep, x0, sorted);
         }
-        memcpy(sorted, per, n_steps * sizeof *sorted);
-        run_med[rep] = median(sorted, n_steps);
     }
     if (status) {
-        fprintf(stderr, "atdrive-bench: fixed step %s (events %s): %s\n", name, label,
-                atd_ctx_message(b->ctx));
+        fprintf(stderr, "atdrive-bench: fixed step %s: %s\n", name, atd_ctx_message(b->ctx));
     } else {
-        double med = median(run_med, (size_t)reps);
-        memcpy(sorted, best, n_steps * sizeof *sorted);
-        double med_best = median(sorted, n_steps);
-        double worst_best = sorted[n_steps - 1];
-        double p999 = sorted[(size_t)(0.999 * (double)(n_steps - 1))];
-        printf("%-22s %-7s %7.3f %7.3f %7.3f %7.3f %6.2f %8.0f %7ld\n", name, label,
-               med * 1e6, med_best * 1e6, p999 * 1e6, worst_best * 1e6,
-               worst_best / med_best, o.step_s / med, event_steps);
-        printf("%-30s (worst single step of all runs, with preemption: %.1f us)\n", "",
-               worst_raw * 1e6);
-        char what[128];
-        snprintf(what, sizeof what, "%s_events_%s", name, label);
-        record(b, what, "fixed_step", o.step_s, "s");
-        record(b, what, "fixed_step_cost_median", med, "s");
-        record(b, what, "fixed_step_cost_median_of_minima", med_best, "s");
-        record(b, what, "fixed_step_cost_p99_9_of_minima", p999, "s");
-        record(b, what, "fixed_step_cost_worst_of_minima", worst_best, "s");
-        record(b, what, "fixed_step_worst_over_median", worst_best / med_best, "-");
-        record(b, what, "fixed_step_cost_worst_raw", worst_raw, "s");
-        record(b, what, "fixed_step_real_time_factor", o.step_s / med, "-");
-        record(b, what, "fixed_steps_with_events", (double)event_steps, "-");
+        for (int c = 0; c < 2; c++) {
+            fixed_report(b, name, &fc[c], n_steps, reps, sorted);
+        }
     }
-    free(per);
+    free(mem);
     free(x0);
-    atd_fixed_destroy(f);
+    for (int c = 0; c < 2; c++) {
+        atd_fixed_destroy(fc[c].f);
+    }
     atd_assembly_destroy(a);
     atd_scenario_destroy(s);
     return status;
@@ -606,8 +642,7 @@ int main(int argc, char **argv)
     static const char *const fixed_cases[] = {"fig07_accel_lockup", "fig11_engine_braking",
                                               "fig11_neutral_coast"};
     for (size_t i = 0; i < sizeof fixed_cases / sizeof fixed_cases[0]; i++) {
-        status |= run_fixed(&b, fixed_cases[i], ATD_FIXED_EVENTS_LOCATED);
-        status |= run_fixed(&b, fixed_cases[i], ATD_FIXED_EVENTS_GRID);
+        status |= run_fixed(&b, fixed_cases[i]);
     }
     printf("  median: median step of a run (median of the runs); med min, p99.9, worst: of the "
            "per-step minimum\n  over the runs; w/med = worst / med min; x real = h / median; "
