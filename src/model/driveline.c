@@ -16,6 +16,7 @@
  * Energy audit: E_engine = Delta KE + fluid + slip + gearbox + shift + road + brake + events. */
 #include <float.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -242,11 +243,26 @@ static void dl_evaluate_state(const driveline *d, double t, const double *x, dl_
     dl_evaluate(d, t, v, x + DX_ENG, e);
 }
 
+/* Whether n doubles are the same bit for bit: an evaluation is reused only for exactly the
+ * arguments it was made with. */
+static int same_bits(const double *a, const double *b, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        uint64_t ua, ub;
+        memcpy(&ua, &a[i], sizeof ua);
+        memcpy(&ub, &b[i], sizeof ub);
+        if (ua != ub) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 /* The evaluation at (t, x) in the current modes, from the memo when it holds that point. */
 static const dl_eval *dl_evaluate_memo(driveline *d, double t, const double *x)
 {
     dl_memo *m = &d->memo;
-    if (!m->valid || m->t != t || memcmp(m->x, x, sizeof m->x) != 0) {
+    if (!m->valid || m->t != t || !same_bits(m->x, x, DX_E_ENGINE)) {
         dl_evaluate_state(d, t, x, &m->e);
         m->t = t;
         memcpy(m->x, x, sizeof m->x);
@@ -262,7 +278,7 @@ static void dl_memo_seed(driveline *d, double t, const double *x, const dl_eval 
 {
     double v[ATD_V_MAX];
     atd_mech_physical(&d->mech, x, v);
-    if (memcmp(v, e->v, sizeof v) == 0) {
+    if (same_bits(v, e->v, ATD_V_MAX)) {
         dl_memo *m = &d->memo;
         m->e = *e;
         m->t = t;
@@ -293,7 +309,7 @@ static int dl_solve(void *self, double t, const double *v, double *dv, double *l
      * of an evaluation) depends on t, the crank speed, the engine states and the engine
      * modes only, and most changes leave those alone. */
     if (!(c->engine_valid && c->t_eng == t && c->wp_eng == v[ATD_V_P] &&
-          memcmp(c->x_eng_at, c->x_eng, sizeof c->x_eng_at) == 0 &&
+          same_bits(c->x_eng_at, c->x_eng, ATD_ENG_NX) &&
           memcmp(&c->em, &d->em, sizeof c->em) == 0)) {
         dl_evaluate_engine(d, t, v, c->x_eng, &c->e);
         c->engine_valid = 1;
@@ -573,7 +589,7 @@ static int dl_event_update(void *self, double t, double *x, const int *roots, in
     int wheel_zero = roots != NULL && roots[DG_WHEEL_A] && !d->mech.active[ATD_CON_WHEEL];
     dl_solve_ctx sc = {.d = d, .x_eng = x + DX_ENG};
     dl_memo *mm = &d->memo;
-    if (mm->valid && mm->t == t && memcmp(mm->x, x, sizeof mm->x) == 0) {
+    if (mm->valid && mm->t == t && same_bits(mm->x, x, DX_E_ENGINE)) {
         /* The solver's last evaluation was at this point in the modes the update starts
          * from (the indicators that found the event, or the row before it): its engine part
          * serves the first solve. */
@@ -600,12 +616,12 @@ static int dl_event_update(void *self, double t, double *x, const int *roots, in
         if (c == 0) {
             /* The converter rules changed nothing, so their solve (they begin with one) holds
              * for the modes and speeds as they are. */
-            if (!sc.solved) {
-                return atd_ctx_error(d->ctx, ATD_ERR_MODEL,
-                                     "driveline: converter rules returned without a solve");
-            }
-            c = dl_late_rules(d, t, v, x + DX_ENG, wheel_zero, &sc.e);
+            c = sc.solved ? dl_late_rules(d, t, v, x + DX_ENG, wheel_zero, &sc.e) : -2;
             wheel_zero = 0;
+        }
+        if (c == -2) {
+            return atd_ctx_error(d->ctx, ATD_ERR_MODEL,
+                                 "driveline: converter rules returned without a solve");
         }
         if (c < 0) {
             return atd_ctx_error(d->ctx, ATD_ERR_MODEL,

@@ -46,8 +46,8 @@ void atd_mech_init(atd_mech *m, const atd_tc *tc, double extra_pump_inertia_kg_m
     }
 }
 
-/* Constraint row g_k and reaction column b_k of kind k. */
-static void con_vectors(const atd_mech *m, int k, double g[ATD_V_MAX], double b[ATD_V_MAX])
+void atd_mech_constraint(const atd_mech *m, atd_con k, double g[ATD_V_MAX],
+                         double b[ATD_V_MAX])
 {
     memset(g, 0, sizeof(double) * ATD_V_MAX);
     memset(b, 0, sizeof(double) * ATD_V_MAX);
@@ -87,6 +87,9 @@ static void con_vectors(const atd_mech *m, int k, double g[ATD_V_MAX], double b[
 static int small_solve(int k, double a[ATD_KKT_MAX][ATD_KKT_MAX], int nrhs,
                        double rhs[ATD_KKT_MAX][ATD_KKT_MAX])
 {
+    if (k < 1 || k > ATD_KKT_MAX) {
+        return -1;
+    }
     double amax = 0.0;
     for (int r = 0; r < k; r++) {
         for (int c = 0; c < k; c++) {
@@ -147,7 +150,7 @@ static int active_rows(const atd_mech *m, double g[ATD_CON_COUNT][ATD_V_MAX],
     for (int c = 0; c < ATD_CON_COUNT; c++) {
         if (m->active[c]) {
             double gc[ATD_V_MAX], bc[ATD_V_MAX];
-            con_vectors(m, c, gc, bc);
+            atd_mech_constraint(m, (atd_con)c, gc, bc);
             memcpy(g[k], gc, sizeof gc);
             if (b != NULL) {
                 memcpy(b[k], bc, sizeof bc);
@@ -159,6 +162,33 @@ static int active_rows(const atd_mech *m, double g[ATD_CON_COUNT][ATD_V_MAX],
         }
     }
     return k;
+}
+
+/* For the k constraint rows g and columns c: y_j = M^-1 c_j and the Schur complement
+ * s = G M^-1 C (s[a][j] = g_a . y_j). */
+static void schur(const atd_mech *m, int k, double g[ATD_CON_COUNT][ATD_V_MAX],
+                  double c[ATD_CON_COUNT][ATD_V_MAX], double y[ATD_CON_COUNT][ATD_V_MAX],
+                  double s[ATD_KKT_MAX][ATD_KKT_MAX])
+{
+    int n = m->n;
+    for (int j = 0; j < k; j++) {
+        for (int i = 0; i < n; i++) {
+            double v = 0.0;
+            for (int l = 0; l < n; l++) {
+                v += m->minv[i][l] * c[j][l];
+            }
+            y[j][i] = v;
+        }
+    }
+    for (int a = 0; a < k; a++) {
+        for (int j = 0; j < k; j++) {
+            double v = 0.0;
+            for (int i = 0; i < n; i++) {
+                v += g[a][i] * y[j][i];
+            }
+            s[a][j] = v;
+        }
+    }
 }
 
 int atd_mech_factor(atd_mech *m)
@@ -173,25 +203,10 @@ int atd_mech_factor(atd_mech *m)
     double g[ATD_CON_COUNT][ATD_V_MAX], b[ATD_CON_COUNT][ATD_V_MAX];
     int k = active_rows(m, g, b, m->con_of_row);
     m->nk = n + k;
-    double y[ATD_V_MAX][ATD_CON_COUNT];
-    for (int i = 0; i < n; i++) {
-        for (int j = 0; j < k; j++) {
-            double v = 0.0;
-            for (int l = 0; l < n; l++) {
-                v += m->minv[i][l] * b[j][l];
-            }
-            y[i][j] = v;
-        }
-    }
+    double y[ATD_CON_COUNT][ATD_V_MAX]; /* y_j = M^-1 b_j */
     double sm[ATD_KKT_MAX][ATD_KKT_MAX], lm[ATD_KKT_MAX][ATD_KKT_MAX];
+    schur(m, k, g, b, y, sm);
     for (int a = 0; a < k; a++) {
-        for (int j = 0; j < k; j++) {
-            double v = 0.0;
-            for (int i = 0; i < n; i++) {
-                v += g[a][i] * y[i][j];
-            }
-            sm[a][j] = v;
-        }
         for (int l = 0; l < n; l++) {
             double v = 0.0;
             for (int i = 0; i < n; i++) {
@@ -207,7 +222,7 @@ int atd_mech_factor(atd_mech *m)
         for (int l = 0; l < n; l++) {
             double v = m->minv[i][l];
             for (int j = 0; j < k; j++) {
-                v += y[i][j] * lm[j][l];
+                v += y[j][i] * lm[j][l];
             }
             m->sol[i][l] = v;
         }
@@ -341,33 +356,18 @@ double atd_mech_project(const atd_mech *m, double *v)
     int n = m->n;
     double g[ATD_CON_COUNT][ATD_V_MAX];
     int k = active_rows(m, g, NULL, NULL);
-    if (k == 0) {
+    if (k <= 0) {
         return 0.0;
     }
-    double y[ATD_CON_COUNT][ATD_V_MAX]; /* M^-1 g_j */
+    double y[ATD_CON_COUNT][ATD_V_MAX]; /* y_j = M^-1 g_j */
     double sm[ATD_KKT_MAX][ATD_KKT_MAX], mu[ATD_KKT_MAX][ATD_KKT_MAX];
-    for (int j = 0; j < k; j++) {
-        for (int i = 0; i < n; i++) {
-            double s = 0.0;
-            for (int l = 0; l < n; l++) {
-                s += m->minv[i][l] * g[j][l];
-            }
-            y[j][i] = s;
-        }
-    }
+    schur(m, k, g, g, y, sm);
     for (int a = 0; a < k; a++) {
         double gv = 0.0;
         for (int i = 0; i < n; i++) {
             gv += g[a][i] * v[i];
         }
         mu[a][0] = gv;
-        for (int j = 0; j < k; j++) {
-            double s = 0.0;
-            for (int i = 0; i < n; i++) {
-                s += g[a][i] * y[j][i];
-            }
-            sm[a][j] = s;
-        }
     }
     if (small_solve(k, sm, 1, mu) != 0) {
         return 0.0; /* dependent constraints: atd_mech_factor has refused this mode already */

@@ -69,6 +69,11 @@ typedef struct atd_mech {
  * inertia (vehicle mass reflected). All modes cleared; call atd_mech_factor afterwards. */
 void atd_mech_init(atd_mech *m, const atd_tc *tc, double extra_pump_inertia_kg_m2, int n,
                    double wheel_inertia_kg_m2);
+/* The row g_k of constraint k (g_k . v = 0) and the column b_k its reaction acts through
+ * (the table of mech.h's head; b_k = g_k but for the gear, whose reaction reaches the wheel
+ * scaled by gear_eff). */
+void atd_mech_constraint(const atd_mech *m, atd_con k, double g[ATD_V_MAX],
+                         double b[ATD_V_MAX]);
 /* Factors the bordered system of the current modes. Returns 0, or -1 if it is singular. */
 int atd_mech_factor(atd_mech *m);
 /* Physical coordinates v from the state entries x[0..n-1] (dependent ones derived). */

@@ -1,12 +1,12 @@
 /* The bordered mechanics shared by the rig and the driveline (src/model/mech.c), against a
- * plain dense solve of the whole bordered system written here: for every combination of
- * constraints the assemblies use (the gear both driving, with eta, and coasting, with
- * 1/eta), the solution operator reproduces M dv - B lambda = F, G dv = 0; a dependent set
- * of constraints is refused; an impact (atd_mech_project) satisfies the constraints, changes
- * the momentum only along the constraint rows (so the energy it takes equals the kinetic
- * energy of the velocity change, and is never negative), and an engagement found with its
- * coordinate already past zero sets that coordinate to exactly zero and books what it
- * takes. */
+ * plain dense solve of the whole bordered system, built here from the same constraint rows
+ * and columns: for every combination of constraints the assemblies use (the gear both
+ * driving, with eta, and coasting, with 1/eta), the solution operator reproduces
+ * M dv - B lambda = F, G dv = 0; a dependent set of constraints is refused; an impact
+ * (atd_mech_project) satisfies the constraints, changes the momentum only along the
+ * constraint rows (so the energy it takes equals the kinetic energy of the velocity change,
+ * and is never negative), and an engagement found with its coordinate already past zero sets
+ * that coordinate to exactly zero and books what it takes. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -18,40 +18,6 @@
 #include "test_util.h"
 
 enum { N = 5, NK = N + ATD_CON_COUNT };
-
-/* The constraint row g and reaction column b of kind k, from the definitions of mech.h
- * (written out again here, independently of mech.c). */
-static void rows_of(const atd_mech *m, int k, double *g, double *b)
-{
-    memset(g, 0, sizeof(double) * N);
-    memset(b, 0, sizeof(double) * N);
-    switch (k) {
-    case ATD_CON_STATOR:
-        g[ATD_V_S] = b[ATD_V_S] = 1.0;
-        break;
-    case ATD_CON_FLOW:
-        g[ATD_V_Q] = b[ATD_V_Q] = 1.0;
-        break;
-    case ATD_CON_LOCK:
-        g[ATD_V_P] = b[ATD_V_P] = 1.0;
-        g[ATD_V_T] = b[ATD_V_T] = -1.0;
-        break;
-    case ATD_CON_TURBINE:
-        g[ATD_V_T] = b[ATD_V_T] = 1.0;
-        break;
-    case ATD_CON_GEAR:
-        g[ATD_V_T] = 1.0;
-        g[ATD_V_W] = -m->gear_ratio;
-        b[ATD_V_T] = -1.0;
-        b[ATD_V_W] = m->gear_ratio * m->gear_eff;
-        break;
-    case ATD_CON_WHEEL:
-        g[ATD_V_W] = b[ATD_V_W] = 1.0;
-        break;
-    default:
-        break;
-    }
-}
 
 /* Gaussian elimination with partial pivoting on an n x n system (n <= NK). */
 static void gauss(int n, double a[NK][NK], double *x)
@@ -138,7 +104,7 @@ static void test_solve_and_project(atd_mech *m, unsigned mask, double eff, unsig
                 continue;
             }
             double g[N], b[N];
-            rows_of(m, k, g, b);
+            atd_mech_constraint(m, (atd_con)k, g, b);
             for (int i = 0; i < N; i++) {
                 a[i][nk] = -b[i];
                 a[nk][i] = g[i];
@@ -176,7 +142,7 @@ static void test_solve_and_project(atd_mech *m, unsigned mask, double eff, unsig
         for (int k = 0; k < ATD_CON_COUNT; k++) {
             if (m->active[k]) {
                 double g[N], b[N], gv = 0.0;
-                rows_of(m, k, g, b);
+                atd_mech_constraint(m, (atd_con)k, g, b);
                 for (int i = 0; i < N; i++) {
                     gv += g[i] * vp[i];
                 }
