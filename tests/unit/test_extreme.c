@@ -2,7 +2,9 @@
  * energy residual of at most 1e-6 of the energy that flowed and with bounded event counts,
  * and each does what its name claims (the stall test holds the turbine, the cycling clutch
  * locks on every command, ...). A CVODE failure on a real assembly is reported with the
- * time, the mode and the named state, and leaves the state finite.
+ * time, the mode and the named state, and leaves the state finite. The fixed-step mode at
+ * 1 ms, with events located and at the grid, completes the same scenarios (the hour-long one
+ * aside) with CVODE's mode changes to 2 % and the same bounds.
  *
  * The bounds on the event counts are about twice the counts measured when the scenarios were
  * written (printed by this test), so that chattering or Zeno behaviour fails the test while a
@@ -14,6 +16,7 @@
 
 #include "atdrive/assembly.h"
 #include "atdrive/scenario.h"
+#include "atdrive/solver.h"
 #include "atdrive/status.h"
 #include "test_util.h"
 
@@ -119,10 +122,20 @@ static atd_scenario *load(atd_ctx *ctx, const char *name)
     return s;
 }
 
-/* Runs tests/scenarios/<name>.cfg; checks completion, the energy residual and the event
- * bound; fills w and res for the scenario's own checks. Returns 0 when the run completed. */
-static int run_extreme(atd_ctx *ctx, const char *name, long max_events, watch *w,
-                       atd_run_result *res)
+static long mode_changes(const watch *w)
+{
+    long n = 0;
+    for (int k = 0; k < N_MODES; k++) {
+        n += w->changes[k];
+    }
+    return n;
+}
+
+/* Runs tests/scenarios/<name>.cfg (with CVODE, or with the fixed step fixed_step_s > 0 and
+ * its event policy); checks completion, the energy residual and the event bound; fills w and
+ * res for the scenario's own checks. Returns 0 when the run completed. */
+static int run_extreme_with(atd_ctx *ctx, const char *name, long max_events, watch *w,
+                            atd_run_result *res, double fixed_step_s, atd_fixed_events policy)
 {
     memset(w, 0, sizeof *w);
     w->max_sr = w->max_speed_kmh = w->max_engine_rpm = -INFINITY;
@@ -143,6 +156,8 @@ static int run_extreme(atd_ctx *ctx, const char *name, long max_events, watch *w
     w->c_engine_rpm = column(w, "engine_speed_rpm");
     w->c_pump_speed = column(w, "pump_speed_rad_s");
     double t_end = s->t_start_s + s->duration_s;
+    s->solver.fixed_step_s = fixed_step_s;
+    s->solver.fixed_events = policy;
     int rc = atd_run_scenario(ctx, s, on_row, w, res);
     atd_scenario_destroy(s);
     ATD_CHECK_STATUS(rc, ATD_OK);
@@ -159,10 +174,7 @@ static int run_extreme(atd_ctx *ctx, const char *name, long max_events, watch *w
     }
     double rel = fabs(res->audit.residual_J) / scale;
     long events = res->stats.state_events + res->stats.time_events;
-    long modes = 0;
-    for (int k = 0; k < N_MODES; k++) {
-        modes += w->changes[k];
-    }
+    long modes = mode_changes(w);
     printf("%-30s %8.6g s: %5ld state + %4ld time events (bound %ld), %5ld mode changes, "
            "%7ld steps; input %.6g J, residual %.3g J = %.2e\n",
            name, t_end, res->stats.state_events, res->stats.time_events, max_events, modes,
@@ -170,6 +182,46 @@ static int run_extreme(atd_ctx *ctx, const char *name, long max_events, watch *w
     ATD_CHECK(rel <= 1e-6);
     ATD_CHECK(events <= max_events);
     return 0;
+}
+
+static int run_extreme(atd_ctx *ctx, const char *name, long max_events, watch *w,
+                       atd_run_result *res)
+{
+    return run_extreme_with(ctx, name, max_events, w, res, 0.0, ATD_FIXED_EVENTS_LOCATED);
+}
+
+/* The fixed-step mode at 1 ms on the extreme scenarios (the hour-long one aside, for the
+ * time), with events located and at the grid: complete, closed energy balance, the same
+ * event bounds, and the mode changes of CVODE's run to 2 %. At the grid an engagement comes
+ * up to a step late, past its switching surface, and its impact brings it back: that must
+ * not chatter or lose energy. */
+static void test_fixed_step_extremes(atd_ctx *ctx)
+{
+    static const struct {
+        const char *name;
+        long max_events;
+    } cases[] = {{"extreme_full_throttle_launch", 60}, {"extreme_stall_300", 10},
+                 {"extreme_throttle_toggle", 4000},    {"extreme_lockup_cycling", 400},
+                 {"extreme_neutral_drive", 500},       {"extreme_reverse_sr3", 40}};
+    static watch w0, w1;
+    atd_run_result r0, r1;
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        if (run_extreme(ctx, cases[i].name, cases[i].max_events, &w0, &r0) != 0) {
+            continue;
+        }
+        long m0 = mode_changes(&w0);
+        for (int ev = 0; ev < 2; ev++) {
+            atd_fixed_events events = ev ? ATD_FIXED_EVENTS_GRID : ATD_FIXED_EVENTS_LOCATED;
+            if (run_extreme_with(ctx, cases[i].name, cases[i].max_events, &w1, &r1, 1e-3,
+                                 events) != 0) {
+                continue;
+            }
+            long m1 = mode_changes(&w1);
+            printf("  fixed step 1 ms, events %s: %ld mode changes (CVODE %ld)\n",
+                   ev ? "at the grid" : "located", m1, m0);
+            ATD_CHECK(labs(m1 - m0) <= 2 + m0 / 50);
+        }
+    }
 }
 
 static void test_full_throttle_launch(atd_ctx *ctx)
@@ -319,6 +371,7 @@ int main(void)
     test_neutral_drive(ctx);
     test_one_hour(ctx);
     test_reverse_sr3(ctx);
+    test_fixed_step_extremes(ctx);
     test_solver_failure_report(ctx);
     atd_ctx_destroy(ctx);
     ATD_TEST_END();
