@@ -35,7 +35,8 @@ typedef enum atd_fixed_events {
                                        event_tol_s; event times of order h^4 (the default) */
     ATD_FIXED_EVENTS_GRID = 1     /**< at the end of the step that detects the crossing:
                                        event times late by up to one step, a bounded cost per
-                                       step (one integration pass and one update) */
+                                       step (one integration pass per sub-step, no
+                                       bracketing) */
 } atd_fixed_events;
 
 /** Solver settings. atd_solver_opts_default fills them. */

@@ -82,21 +82,33 @@ void atd_mech_constraint(const atd_mech *m, atd_con k, double g[ATD_V_MAX],
 }
 
 /* Solves a x = rhs for nrhs right-hand sides at once (x overwrites rhs) by Gaussian
- * elimination with partial pivoting; a (k x k, k <= ATD_KKT_MAX) is overwritten. A pivot at
- * or below 1e-13 of the largest entry of a means dependent rows: -1. */
+ * elimination with partial pivoting; a (k x k, k <= ATD_KKT_MAX) is overwritten. Each row is
+ * first scaled to a largest entry of 1, so that the test below does not depend on the units
+ * of a row (a light stator beside a heavy vehicle); a pivot at or below 1e-13 then means
+ * dependent rows: -1. */
 static int small_solve(int k, double a[ATD_KKT_MAX][ATD_KKT_MAX], int nrhs,
                        double rhs[ATD_KKT_MAX][ATD_KKT_MAX])
 {
     if (k < 1 || k > ATD_KKT_MAX) {
         return -1;
     }
-    double amax = 0.0;
     for (int r = 0; r < k; r++) {
+        double rmax = 0.0;
         for (int c = 0; c < k; c++) {
-            amax = fmax(amax, fabs(a[r][c]));
+            rmax = fmax(rmax, fabs(a[r][c]));
+        }
+        if (!(rmax > 0.0)) {
+            return -1;
+        }
+        double inv = 1.0 / rmax;
+        for (int c = 0; c < k; c++) {
+            a[r][c] *= inv;
+        }
+        for (int j = 0; j < nrhs; j++) {
+            rhs[r][j] *= inv;
         }
     }
-    double tiny = 1e-13 * amax;
+    const double tiny = 1e-13;
     for (int c = 0; c < k; c++) {
         int p = c;
         for (int r = c + 1; r < k; r++) {
@@ -338,7 +350,10 @@ int atd_mech_engage(atd_mech *m, atd_con k, double *v, int zero_i, double *loss_
     if (atd_mech_factor(m) != 0) {
         return -1;
     }
-    atd_mech_project(m, v);
+    double projected_J; /* the whole change, the zeroing included, is booked below */
+    if (atd_mech_project(m, v, &projected_J) != 0) {
+        return -1;
+    }
     if (zero_i >= 0) {
         v[zero_i] = 0.0;
     }
@@ -346,7 +361,7 @@ int atd_mech_engage(atd_mech *m, atd_con k, double *v, int zero_i, double *loss_
     return 0;
 }
 
-double atd_mech_project(const atd_mech *m, double *v)
+int atd_mech_project(const atd_mech *m, double *v, double *loss_J)
 {
     /* An impulse of ideal constraints acts along their rows: M (v+ - v) = G^T mu, G v+ = 0,
      * the M-orthogonal projection v+ = v - M^-1 G^T (G M^-1 G^T)^-1 G v, which cannot add
@@ -355,9 +370,10 @@ double atd_mech_project(const atd_mech *m, double *v)
      * projection along them could gain energy when coasting, where the wheel sees 1/eta). */
     int n = m->n;
     double g[ATD_CON_COUNT][ATD_V_MAX];
+    *loss_J = 0.0;
     int k = active_rows(m, g, NULL, NULL);
     if (k <= 0) {
-        return 0.0;
+        return 0;
     }
     double y[ATD_CON_COUNT][ATD_V_MAX]; /* y_j = M^-1 g_j */
     double sm[ATD_KKT_MAX][ATD_KKT_MAX], mu[ATD_KKT_MAX][ATD_KKT_MAX];
@@ -370,7 +386,7 @@ double atd_mech_project(const atd_mech *m, double *v)
         mu[a][0] = gv;
     }
     if (small_solve(k, sm, 1, mu) != 0) {
-        return 0.0; /* dependent constraints: atd_mech_factor has refused this mode already */
+        return -1; /* dependent constraints */
     }
     double before = atd_mech_kinetic_energy(m, v);
     for (int j = 0; j < k; j++) {
@@ -378,5 +394,6 @@ double atd_mech_project(const atd_mech *m, double *v)
             v[i] -= y[j][i] * mu[j][0];
         }
     }
-    return before - atd_mech_kinetic_energy(m, v);
+    *loss_J = before - atd_mech_kinetic_energy(m, v);
+    return 0;
 }

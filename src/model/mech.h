@@ -9,9 +9,10 @@
  *     M dv/dt = F + sum_k b_k lambda_k,      g_k . dv/dt = 0  for every active k.
  *
  * The small bordered (KKT) system is factored once per mode (at events) and solved in every
- * right-hand side (model.md section 5). For every constraint but the gear, b_k = g_k; the gear
- * reaction reaches the wheel scaled by the power-flow efficiency, so the system is not
- * symmetric and is factored by LU with partial pivoting.
+ * right-hand side (model.md section 5), through its Schur complement on the constant M^-1:
+ * only G M^-1 B, one row and column per active constraint, is factored. For every constraint
+ * but the gear, b_k = g_k; the gear reaction reaches the wheel scaled by the power-flow
+ * efficiency, so that block is not symmetric and is factored with partial pivoting.
  *
  * Constrained coordinates are dependent: the state vector keeps an entry for them, frozen
  * (zero derivative), and their physical value is derived from the mode: a held stator is
@@ -89,15 +90,17 @@ double atd_mech_kinetic_energy(const atd_mech *m, const double *v);
 int atd_mech_dependent(const atd_mech *m, int i);
 /* Projects v onto the active constraints preserving the generalized momentum of the free
  * motion (a plastic impact: M (v+ - v) = G^T mu, G v+ = 0, with the constraint rows as the
- * impulse directions: the gear's efficiency does not apply to an impact). Returns the
- * kinetic energy lost [J], >= 0 up to round-off. Solves its own symmetric bordered system
- * (an event-time operation), independent of atd_mech_factor. */
-double atd_mech_project(const atd_mech *m, double *v);
+ * impulse directions: the gear's efficiency does not apply to an impact). *loss_J gets the
+ * kinetic energy lost [J], >= 0 up to round-off. Solves its own system G M^-1 G^T (an
+ * event-time operation), independent of atd_mech_factor. Returns 0, or -1 (v unchanged)
+ * when the active constraints are dependent. */
+int atd_mech_project(const atd_mech *m, double *v, double *loss_J);
 /* Engages constraint k at an event: activates it, refactors, projects v onto the active
  * constraints (atd_mech_project) and then sets coordinate zero_i, which the constraint holds
  * at rest, to exactly 0 (zero_i < 0: none). An engagement found a little late, with that
  * coordinate already past zero, is thus an impact, not a jump of one speed: the energy it
- * takes, added to *loss_J, is >= 0 up to round-off. Returns 0, or -1 if singular. */
+ * takes, added to *loss_J, is >= 0 up to round-off. Returns 0, or -1 if the constraints are
+ * dependent (v unchanged, *loss_J too). */
 int atd_mech_engage(atd_mech *m, atd_con k, double *v, int zero_i, double *loss_J);
 
 #endif

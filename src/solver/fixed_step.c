@@ -23,7 +23,9 @@
  *    from t_r to the same target, so the grid is kept.
  *    With events = ATD_FIXED_EVENTS_GRID there is no bracketing: the sub-step is accepted
  *    as in 4 and the event (roots from the signs at the target) is handled at its end, so a
- *    step costs one integration pass and at most one event update whatever happens in it.
+ *    sub-step costs one integration pass whatever happens in it, and is followed by at most
+ *    one event instant (a state event there that coincides with a time event gets both
+ *    updates).
  *    The event comes up to one sub-step late, on a state that has gone past the switching
  *    surface by as much; the model's update projects it back (a clutch that locks sets the
  *    slip to zero) and books the kinetic energy that takes.
@@ -33,7 +35,8 @@
  * event, an indicator that is zero takes the sign it has a tenth of the first sub-step later
  * (on the interpolant), or else the sign of its first non-zero value at a sub-step end,
  * without an event (CVODE treats indicators that are zero at a restart in the same way). The limits on
- * events per instant and per run are the CVODE driver's.
+ * events per instant and per run are the CVODE driver's; with events at the grid, updates at
+ * consecutive grid points count as one instant (a chattering model switches at every one).
  *
  * Accuracy: RK4 and the Hermite interpolant are of fourth order in h, so samples and located
  * event times carry errors of order h^4; with events at the grid, event times are late by up
@@ -234,7 +237,15 @@ static int emit(atd_fixed *f, double t, const double *x, atd_row_kind kind)
 static int update(atd_fixed *f, double t, const int *roots)
 {
     const atd_model *m = f->model;
-    if (f->n_instant > 0 && fabs(t - f->t_instant) <= same_instant_tol(t)) {
+    /* With events at the grid a model that chatters does not switch back and forth at one
+     * instant but at every grid point: there, updates no more than one step apart count as
+     * one instant. */
+    int grid = f->opts.events == ATD_FIXED_EVENTS_GRID;
+    double window = same_instant_tol(t);
+    if (grid) {
+        window = fmax(window, f->opts.step_s * (1.0 + 1e-9));
+    }
+    if (f->n_instant > 0 && fabs(t - f->t_instant) <= window) {
         f->n_instant++;
     } else {
         f->n_instant = 1;
@@ -242,8 +253,9 @@ static int update(atd_fixed *f, double t, const int *roots)
     f->t_instant = t;
     if (f->n_instant > f->opts.max_events_per_instant) {
         return fail(f, ATD_ERR_EVENTS, t,
-                    "more than max_events_per_instant = %d event updates at one instant "
-                    "(the model chatters)", f->opts.max_events_per_instant);
+                    "more than max_events_per_instant = %d event updates at one instant%s "
+                    "(the model chatters)", f->opts.max_events_per_instant,
+                    grid ? " or at consecutive grid points" : "");
     }
     int changed = 0;
     int rc = m->ops->event_update(m->self, t, f->x, roots, &changed);
@@ -758,10 +770,13 @@ int atd_simulate_fixed(atd_ctx *ctx, const atd_model *model, double t0, double t
         return atd_ctx_status(ctx) != ATD_OK ? atd_ctx_status(ctx) : ATD_ERR_INVALID;
     }
     int status = atd_fixed_start(f, t0, t_end, output_interval_s, x, row, user);
+    int started = !isnan(f->t); /* a refused start leaves x as the caller gave it */
     while (status == ATD_OK && !f->finished) {
         status = atd_fixed_step(f);
     }
-    memcpy(x, f->x, model->nx * sizeof *x);
+    if (started) {
+        memcpy(x, f->x, model->nx * sizeof *x);
+    }
     atd_fixed_get_stats(f, stats);
     atd_fixed_destroy(f);
     return status;

@@ -315,95 +315,120 @@ static void test_brake_to_stop(atd_ctx *ctx)
 
 enum { MEMO_MAX = 64 };
 
-typedef struct memo_check {
-    const atd_model *m;
-    atd_fixed *f;
+/* A model in front of the driveline that checks every derivative, indicator and output
+ * evaluation a solver asks for: what the driveline served (from its memo or not) against a
+ * fresh evaluation, made after a call at another time has replaced the memo; the last call
+ * at the point leaves the memo holding it, as the served call did. */
+typedef struct memo_proxy {
+    const atd_model *inner;
     long compared, differ;
-} memo_check;
+} memo_proxy;
 
-/* Calls fn at (t, x) twice: as it comes (maybe served by the memo), then after a call at
- * another time has replaced the memo (fresh); counts differing results. */
-static void compare_fresh(memo_check *c, double t, const double *x)
+typedef int (*memo_fn)(void *self, double t, const double *x, double *out);
+
+static int memo_check(memo_proxy *p, memo_fn fn, size_t n, double t, const double *x,
+                      double *out)
 {
-    const atd_model *m = c->m;
-    double a[MEMO_MAX], b[MEMO_MAX], scratch[MEMO_MAX];
-    for (int fn = 0; fn < 3; fn++) {
-        size_t n = fn == 0 ? m->nx : fn == 1 ? m->ng : m->ny;
-        for (int pass = 0; pass < 2; pass++) {
-            double *out = pass == 0 ? a : b;
-            if (pass == 1) {
-                m->ops->derivatives(m->self, t + 1e-7, x, scratch);
-            }
-            if (fn == 0) {
-                m->ops->derivatives(m->self, t, x, out);
-            } else if (fn == 1) {
-                m->ops->event_indicators(m->self, t, x, out);
-            } else {
-                m->ops->outputs(m->self, t, x, out);
-            }
-        }
-        c->compared++;
-        c->differ += memcmp(a, b, n * sizeof *a) != 0;
-    }
+    const atd_model *m = p->inner;
+    double fresh[MEMO_MAX], scratch[MEMO_MAX];
+    int rc = fn(m->self, t, x, out);
+    m->ops->derivatives(m->self, t + 1e-7, x, scratch);
+    rc |= fn(m->self, t, x, fresh);
+    p->compared++;
+    p->differ += memcmp(out, fresh, n * sizeof *out) != 0;
+    return rc;
 }
 
-/* The rows before and after an event are made from the integrator's own state, right after
- * an event update (the solvers then ask the model at the post-event point again). */
-static int memo_row(void *user, double t, const double *y, size_t ny, atd_row_kind kind)
+static int px_derivatives(void *self, double t, const double *x, double *dxdt)
 {
-    memo_check *c = user;
-    if (kind != ATD_ROW_SAMPLE && c->f != NULL) {
-        const atd_model *m = c->m;
-        double fresh[MEMO_MAX], scratch[MEMO_MAX];
-        const double *x = atd_fixed_state(c->f);
-        m->ops->derivatives(m->self, t + 1e-7, x, scratch);
-        m->ops->outputs(m->self, t, x, fresh);
-        c->compared++;
-        c->differ += memcmp(fresh, y, ny * sizeof *y) != 0;
-        compare_fresh(c, t, x);
-    }
+    memo_proxy *p = self;
+    return memo_check(p, p->inner->ops->derivatives, p->inner->nx, t, x, dxdt);
+}
+
+static int px_indicators(void *self, double t, const double *x, double *g)
+{
+    memo_proxy *p = self;
+    return memo_check(p, p->inner->ops->event_indicators, p->inner->ng, t, x, g);
+}
+
+static int px_outputs(void *self, double t, const double *x, double *y)
+{
+    memo_proxy *p = self;
+    return memo_check(p, p->inner->ops->outputs, p->inner->ny, t, x, y);
+}
+
+static int px_update(void *self, double t, double *x, const int *roots, int *changed)
+{
+    memo_proxy *p = self;
+    return p->inner->ops->event_update(p->inner->self, t, x, roots, changed);
+}
+
+static double px_next_time_event(void *self, double t)
+{
+    memo_proxy *p = self;
+    return p->inner->ops->next_time_event(p->inner->self, t);
+}
+
+static int px_jacobian(void *self, double t, const double *x, const double *dxdt, double *jac)
+{
+    memo_proxy *p = self;
+    return p->inner->ops->jacobian(p->inner->self, t, x, dxdt, jac);
+}
+
+static const atd_model_ops memo_proxy_ops = {
+    .derivatives = px_derivatives,
+    .event_indicators = px_indicators,
+    .event_update = px_update,
+    .next_time_event = px_next_time_event,
+    .outputs = px_outputs,
+    .jacobian = px_jacobian,
+};
+
+static int memo_discard_row(void *user, double t, const double *y, size_t ny,
+                            atd_row_kind kind)
+{
+    (void)user;
+    (void)t;
+    (void)y;
+    (void)ny;
+    (void)kind;
     return 0;
 }
 
-static void test_memo(atd_ctx *ctx, atd_fixed_events events)
+/* name run with CVODE (fixed_step_s 0) or the fixed step: every evaluation served equals a
+ * fresh one bit for bit (stale after a mode change, or a wrong seed after an event, would
+ * show). */
+static void test_memo(atd_ctx *ctx, const char *name, double fixed_step_s,
+                      atd_fixed_events events)
 {
-    atd_scenario *s = rows_load(ctx, "fig11_engine_braking.cfg");
+    atd_scenario *s = rows_load(ctx, name);
     atd_assembly *a = s != NULL ? atd_assembly_create(ctx, s) : NULL;
     ATD_CHECK(a != NULL);
     if (a == NULL) {
         atd_scenario_destroy(s);
         return;
     }
-    const atd_model *m = atd_assembly_model(a);
-    ATD_CHECK(m->nx <= MEMO_MAX && m->ng <= MEMO_MAX && m->ny <= MEMO_MAX);
-    double x0[MEMO_MAX];
-    ATD_CHECK_STATUS(atd_assembly_initial_state(a, x0), ATD_OK);
-    atd_fixed_opts o;
-    atd_fixed_opts_default(&o);
-    o.events = events;
-    memo_check c = {.m = m};
-    c.f = atd_fixed_create(ctx, m, &o);
-    ATD_CHECK(c.f != NULL);
-    long steps = 0, events_seen = 0;
-    if (c.f != NULL) {
-        int rc = atd_fixed_start(c.f, 0.0, 30.0, 0.1, x0, memo_row, &c);
-        /* Every step end: the integrator has just asked for the derivatives and the
-         * indicators there. */
-        while (rc == ATD_OK && atd_fixed_time(c.f) < 30.0) {
-            rc = atd_fixed_step(c.f);
-            compare_fresh(&c, atd_fixed_time(c.f), atd_fixed_state(c.f));
-            steps++;
-        }
-        ATD_CHECK_STATUS(rc, ATD_OK);
-        atd_solver_stats st;
-        atd_fixed_get_stats(c.f, &st);
-        events_seen = st.state_events + st.time_events;
-    }
-    printf("memo (%s events): %ld comparisons over %ld steps and %ld events, %ld differ\n",
-           events == ATD_FIXED_EVENTS_GRID ? "grid" : "located", c.compared, steps,
-           events_seen, c.differ);
-    ATD_CHECK(steps == 30000 && events_seen >= 10 && c.differ == 0);
-    atd_fixed_destroy(c.f);
+    const atd_model *inner = atd_assembly_model(a);
+    ATD_CHECK(inner->nx <= MEMO_MAX && inner->ng <= MEMO_MAX && inner->ny <= MEMO_MAX);
+    memo_proxy p = {.inner = inner};
+    atd_model m = *inner;
+    m.self = &p;
+    m.ops = &memo_proxy_ops;
+    double x[MEMO_MAX];
+    ATD_CHECK_STATUS(atd_assembly_initial_state(a, x), ATD_OK);
+    atd_solver_opts o = s->solver;
+    o.fixed_step_s = fixed_step_s;
+    o.fixed_events = events;
+    atd_solver_stats st;
+    ATD_CHECK_STATUS(atd_simulate(ctx, &m, s->t_start_s, s->t_start_s + s->duration_s,
+                                  s->output_interval_s, x, &o, memo_discard_row, NULL, &st),
+                     ATD_OK);
+    printf("memo, %s, %s: %ld evaluations checked, %ld state and %ld time events, %ld "
+           "differ\n", name, fixed_step_s == 0.0 ? "CVODE"
+                              : events == ATD_FIXED_EVENTS_GRID ? "fixed step, grid events"
+                                                                : "fixed step, located events",
+           p.compared, st.state_events, st.time_events, p.differ);
+    ATD_CHECK(st.state_events >= 5 && p.compared > 1000 && p.differ == 0);
     atd_assembly_destroy(a);
     atd_scenario_destroy(s);
 }
@@ -411,8 +436,13 @@ static void test_memo(atd_ctx *ctx, atd_fixed_events events)
 int main(void)
 {
     atd_ctx *ctx = atd_ctx_create();
-    test_memo(ctx, ATD_FIXED_EVENTS_LOCATED);
-    test_memo(ctx, ATD_FIXED_EVENTS_GRID);
+    static const char *const memo_cases[] = {"fig07_accel_lockup.cfg",
+                                             "fig11_engine_braking.cfg"};
+    for (size_t i = 0; i < sizeof memo_cases / sizeof memo_cases[0]; i++) {
+        test_memo(ctx, memo_cases[i], 0.0, ATD_FIXED_EVENTS_LOCATED);
+        test_memo(ctx, memo_cases[i], 1e-3, ATD_FIXED_EVENTS_LOCATED);
+        test_memo(ctx, memo_cases[i], 1e-3, ATD_FIXED_EVENTS_GRID);
+    }
     test_acceleration(ctx);
     test_engine_braking(ctx);
     test_coast_down(ctx);

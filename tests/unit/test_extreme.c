@@ -4,7 +4,7 @@
  * locks on every command, ...). A CVODE failure on a real assembly is reported with the
  * time, the mode and the named state, and leaves the state finite. The fixed-step mode at
  * 1 ms, with events located and at the grid, completes the same scenarios (the hour-long one
- * aside) with CVODE's mode changes to 2 % and the same bounds.
+ * aside) with CVODE's number of mode changes to within two plus 2 %, and the same bounds.
  *
  * The bounds on the event counts are about twice the counts measured when the scenarios were
  * written (printed by this test), so that chattering or Zeno behaviour fails the test while a
@@ -192,7 +192,7 @@ static int run_extreme(atd_ctx *ctx, const char *name, long max_events, watch *w
 
 /* The fixed-step mode at 1 ms on the extreme scenarios (the hour-long one aside, for the
  * time), with events located and at the grid: complete, closed energy balance, the same
- * event bounds, and the mode changes of CVODE's run to 2 %. At the grid an engagement comes
+ * event bounds, and the number of CVODE's mode changes to within two plus 2 %. At the grid an engagement comes
  * up to a step late, past its switching surface, and its impact brings it back: that must
  * not chatter or lose energy. */
 static void test_fixed_step_extremes(atd_ctx *ctx)

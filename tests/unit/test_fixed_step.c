@@ -182,8 +182,10 @@ static void test_decay(atd_ctx *ctx)
     bad.event_tol_s = NAN;
     ATD_CHECK(atd_fixed_create(ctx, &m, &bad) == NULL);
     ATD_CHECK(atd_ctx_status(ctx) == ATD_ERR_INVALID);
+    x[0] = 0.25;
     ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 1.0, 0.5, 0.1, x, &o, NULL, NULL, NULL),
                      ATD_ERR_INVALID);
+    ATD_CHECK(x[0] == 0.25); /* a refused start leaves the caller's state alone */
     ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.0, 1.0, 0.1, NULL, &o, NULL, NULL, NULL),
                      ATD_ERR_INVALID);
     so.fixed_step_s = -1.0;
@@ -322,6 +324,16 @@ static void test_time_events(atd_ctx *ctx)
     ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "max_events_per_instant = 50"));
     ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "t = 1"));
     ATD_CHECK(st.state_events == 51);
+    /* With events at the grid it switches at every grid point instead: that chatters too. */
+    atd_fixed_opts og;
+    atd_fixed_opts_default(&og);
+    og.events = ATD_FIXED_EVENTS_GRID;
+    r.up = 1;
+    x[0] = 0.0;
+    ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &mr, 0.0, 3.0, 0.5, x, &og, NULL, NULL, &st),
+                     ATD_ERR_EVENTS);
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "or at consecutive grid points"));
+    ATD_CHECK(st.state_events == 51);
     free(rec);
 }
 
@@ -349,7 +361,9 @@ static void test_ball_grid(atd_ctx *ctx)
         }
         double k = rec->t[i] / o.step_s;
         ATD_CHECK(fabs(k - round(k)) <= 1e-9);
-        ATD_CHECK(rec->y[i][0] < 0.0 && rec->y[i][0] > -b.g_m_s2 * o.step_s * 0.5);
+        /* Past the floor by at most one step's fall at the speed it has there. */
+        double reach = fabs(rec->y[i][1]) * o.step_s + 0.5 * b.g_m_s2 * o.step_s * o.step_s;
+        ATD_CHECK(rec->y[i][0] < 0.0 && rec->y[i][0] >= -reach);
         ATD_CHECK(rec->kind[i + 1] == ATD_ROW_POST_EVENT && rec->y[i + 1][0] == 0.0 &&
                   rec->y[i + 1][1] > 0.0);
         if (found == 0) {
@@ -389,8 +403,10 @@ typedef struct watch {
     const atd_var *vars;
     size_t ny;
     int col[N_MODES];
-    int c_sr, c_lock, c_selector;
+    int c_sr, c_lock, c_selector, c_slip;
     double pre[N_MODES];
+    double slip_pre;      /* slip loss (with the event losses) in the row before an event */
+    double worst_event_J; /* the most negative change of it across one event */
     double t_change[MAX_CHANGES];
     int what[MAX_CHANGES]; /* mode column, or -1 for a flow reversal in neutral */
     size_t n_changes;
@@ -406,6 +422,9 @@ static int watch_row(void *user, double t, const double *y, size_t ny, atd_row_k
 {
     watch *w = user;
     (void)ny;
+    if (kind == ATD_ROW_POST_EVENT && w->c_slip >= 0) {
+        w->worst_event_J = fmin(w->worst_event_J, y[w->c_slip] - w->slip_pre);
+    }
     if (w->c_lock >= 0 && y[w->c_lock] == 2.0) {
         w->locked_rows++;
         w->locked_sr_not_1 += y[w->c_sr] != 1.0;
@@ -416,6 +435,7 @@ static int watch_row(void *user, double t, const double *y, size_t ny, atd_row_k
         }
         if (kind == ATD_ROW_PRE_EVENT) {
             w->pre[k] = y[w->col[k]];
+            w->slip_pre = w->c_slip >= 0 ? y[w->c_slip] : 0.0;
         } else if (kind == ATD_ROW_POST_EVENT && y[w->col[k]] != w->pre[k] &&
                    w->n_changes < MAX_CHANGES) {
             /* Flow reversals of the free turbine in neutral drift with any perturbation
@@ -460,6 +480,8 @@ static void test_paper(atd_ctx *ctx, const char *name, atd_fixed_events events,
         w[k]->c_sr = column(w[k], "speed_ratio");
         w[k]->c_lock = column(w[k], "lockup_state");
         w[k]->c_selector = column(w[k], "selector");
+        w[k]->c_slip = column(w[k], "slip_loss_J");
+        ATD_CHECK(w[k]->c_slip >= 0);
         ATD_CHECK_STATUS(atd_run_scenario(ctx, sc[k], watch_row, w[k], res[k]), ATD_OK);
     }
     const char *speed = s->kind == ATD_SCENARIO_DRIVELINE ? "vehicle_speed_m_s"
@@ -479,12 +501,9 @@ static void test_paper(atd_ctx *ctx, const char *name, atd_fixed_events events,
         }
     }
     ATD_CHECK(worst_dt <= max_dt_s);
-    /* What the velocity projections at events took is never negative. */
-    for (size_t i = 0; i < rf.audit.n_terms; i++) {
-        if (strcmp(rf.audit.terms[i].name, "event_loss_J") == 0) {
-            ATD_CHECK(rf.audit.terms[i].value_J >= -1e-9 * rf.audit.input_J);
-        }
-    }
+    /* What the velocity projection at any one event took is never negative (the slip loss
+     * column includes the event losses and is otherwise continuous). */
+    ATD_CHECK(wf.worst_event_J >= -1e-9);
     printf("%s at h = 1 ms, events %s: final %s %.3e relative from CVODE, mode changes %zu "
            "(worst time difference %.1e s), energy residual %.1e, %ld locked rows all with "
            "SR = 1\n", name, events == ATD_FIXED_EVENTS_GRID ? "at the grid" : "located",

@@ -113,8 +113,12 @@ static void test_solve_and_project(atd_mech *m, unsigned mask, double eff, unsig
             nk++;
         }
         gauss(nk, a, x);
+        double scale = 0.0;
         for (int i = 0; i < N; i++) {
-            ATD_CHECK_CLOSE(dv[i], x[i], 1e-9, 1e-9 * fabs(x[0]) + 1e-12);
+            scale = fmax(scale, fabs(x[i]));
+        }
+        for (int i = 0; i < N; i++) {
+            ATD_CHECK_CLOSE(dv[i], x[i], 1e-9, 1e-10 * scale + 1e-12);
         }
         for (int j = 0; j < nk - N; j++) {
             ATD_CHECK_CLOSE(lambda[kind[j]], x[N + j], 1e-9, 1e-9);
@@ -134,7 +138,8 @@ static void test_solve_and_project(atd_mech *m, unsigned mask, double eff, unsig
         v[ATD_V_Q] *= 1e-3;
         v[ATD_V_W] *= 0.1;
         memcpy(vp, v, sizeof vp);
-        double loss = atd_mech_project(m, vp);
+        double loss = NAN;
+        ATD_CHECK(atd_mech_project(m, vp, &loss) == 0);
         double before = kinetic(m, v);
         for (int i = 0; i < N; i++) {
             dvel[i] = vp[i] - v[i];
@@ -183,9 +188,47 @@ int main(void)
     test_solve_and_project(&m, T, 1.0, &seed);
     test_solve_and_project(&m, T | L, 1.0, &seed);
 
-    /* Dependent constraints: the turbine held, in gear, and the wheel held. */
+    /* Dependent constraints: the turbine held, in gear, and the wheel held. Neither the
+     * solve nor an impact accepts them; the impact leaves v as it was. */
     set_modes(&m, T | G | W, 0.97);
     ATD_CHECK(atd_mech_factor(&m) == -1);
+    double vd[N] = {100.0, 3.0, -1.0, 0.002, 0.5}, vd0[N], loss_d = 1.0;
+    memcpy(vd0, vd, sizeof vd0);
+    ATD_CHECK(atd_mech_project(&m, vd, &loss_d) == -1);
+    ATD_CHECK(memcmp(vd, vd0, sizeof vd) == 0 && loss_d == 0.0);
+    set_modes(&m, T | G, 0.97);
+    ATD_CHECK(atd_mech_factor(&m) == 0);
+    loss_d = 0.0;
+    ATD_CHECK(atd_mech_engage(&m, ATD_CON_WHEEL, vd, ATD_V_W, &loss_d) == -1);
+
+    /* Units far apart: a very light stator beside a very heavy vehicle. Every mode of the
+     * driveline must still be accepted (the pivot test is relative to each row's scale). */
+    atd_tc_params pl = p;
+    pl.stator_inertia_kg_m2 = 1e-6;
+    pl.stator_design_const_m2 = 1e-6;
+    atd_tc tcl;
+    ATD_CHECK_STATUS(atd_tc_init(ctx, &tcl, &pl), ATD_OK);
+    atd_mech ml;
+    atd_mech_init(&ml, &tcl, 0.15, N, 2.5e7);
+    for (size_t i = 0; i < sizeof combos / sizeof combos[0]; i++) {
+        set_modes(&ml, combos[i], 0.97);
+        ATD_CHECK(atd_mech_factor(&ml) == 0);
+        /* The solution satisfies the equations to what a condition number of ~1e13 allows. */
+        double load[N] = {120.0, -40.0, 3.0, 500.0, -900.0}, dv[N], lambda[ATD_CON_COUNT];
+        atd_mech_solve(&ml, load, dv, lambda);
+        for (int r = 0; r < N; r++) {
+            double res = -load[r];
+            for (int j = 0; j < N; j++) {
+                res += ml.mass[r][j] * dv[j];
+            }
+            for (int k = 0; k < ATD_CON_COUNT; k++) {
+                double g[N], b[N];
+                atd_mech_constraint(&ml, (atd_con)k, g, b);
+                res -= ml.active[k] ? b[r] * lambda[k] : 0.0;
+            }
+            ATD_CHECK(fabs(res) <= 1e-6 * 900.0);
+        }
+    }
 
     /* The stator engaged a little late, already turning backwards; coasting in gear. */
     set_modes(&m, G, 1.0 / 0.97);
