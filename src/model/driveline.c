@@ -555,8 +555,7 @@ static int dl_late_rules(driveline *d, double t, double *v, double *x_eng, int w
         if (atd_mech_engage(&d->mech, ATD_CON_WHEEL, v, ATD_V_W, &d->event_loss_J) != 0) {
             return -1;
         }
-        atd_mech_physical(&d->mech, v, v);
-        return 1;
+        return 1; /* the next pass puts the dependent speeds into their exact form */
     }
     return atd_engine_update_modes(&d->eng, &d->em, e->throttle_deg, v[ATD_V_P], x_eng);
 }
