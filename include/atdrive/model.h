@@ -57,8 +57,9 @@ typedef struct atd_model_ops {
     int (*event_indicators)(void *self, double t, const double *x, double *g);
     /** Discrete update at an event instant t. roots[ng] holds +1 / -1 for an indicator that
      *  crossed upward / downward and 0 otherwise; roots is NULL at a time event and at the
-     *  initial event iteration. The model settles its modes (iterating internally), may change
-     *  x, and sets *x_changed to 1 when it did. */
+     *  initial event iteration (but see atd_model.update_covers_time_events). The model
+     *  settles its modes (iterating internally), may change x, and sets *x_changed to 1 when
+     *  it did. */
     int (*event_update)(void *self, double t, double *x, const int *roots, int *x_changed);
     /** Next time event strictly after t, or INFINITY. */
     double (*next_time_event)(void *self, double t);
@@ -87,6 +88,12 @@ typedef struct atd_model {
     const double *x_nominal;  /**< nx typical magnitudes (absolute tolerance = atol*nominal) */
     const atd_var *outputs;   /**< ny output descriptions */
     atd_ctx *ctx;             /**< where callbacks leave their messages */
+    /** 1 when event_update at t settles everything that is due at t whatever roots holds,
+     *  the input breakpoints at t included, so that a time event needs no call of its own
+     *  when it falls on the instant of a state event: the solvers then make the one call with
+     *  the roots. 0 (the default): such an instant gets event_update(roots), then
+     *  event_update(NULL). Both of atdrive's assemblies set it. */
+    int update_covers_time_events;
 } atd_model;
 
 #ifdef __cplusplus

@@ -866,6 +866,7 @@ int atd_driveline_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a)
     a->initial_state = dl_initial_state;
     a->model = (atd_model){.self = d, .ops = &dl_ops, .nx = DL_NX, .ng = DL_NG, .ny = DL_NY,
                            .state_names = dl_state_names, .x_nominal = d->x_nominal,
-                           .outputs = dl_outputs, .ctx = ctx};
+                           .outputs = dl_outputs, .ctx = ctx,
+                           .update_covers_time_events = 1};
     return ATD_OK;
 }

@@ -461,6 +461,7 @@ int atd_rig_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a)
     a->initial_state = rig_initial_state;
     a->model = (atd_model){.self = r, .ops = &rig_ops, .nx = RIG_NX, .ng = RIG_NG,
                            .ny = RIG_NY, .state_names = rig_state_names,
-                           .x_nominal = r->x_nominal, .outputs = rig_outputs, .ctx = ctx};
+                           .x_nominal = r->x_nominal, .outputs = rig_outputs, .ctx = ctx,
+                           .update_covers_time_events = 1};
     return ATD_OK;
 }

@@ -38,7 +38,8 @@
  *    its new sign (settle_root). A PRE_EVENT row is emitted before the update
  *    and a POST_EVENT row after it. When the time event te falls in the same instant, it is
  *    handled in the same pass (event_update(roots) then event_update(NULL), both at
- *    max(t_r, te)), so it is never handled twice. CVODE sets its time to the stop time before
+ *    max(t_r, te), or the first alone when the model's update covers time events), so it
+ *    is never handled twice. CVODE sets its time to the stop time before
  *    it checks for roots, so a crossing exactly at te comes back as a root, not lost in the
  *    restart that follows.
  * 5. After every event CVODE is restarted with CVodeReInit at the event time and the
@@ -1035,8 +1036,9 @@ static int update(atd_cv_run *r, double t, const int *roots)
     return check_state_finite(r, t, "event_update");
 }
 
-/* An event instant: roots (may be NULL) and/or a time event, each with its own update,
- * between a PRE and a POST row; then CVODE restarts at t. */
+/* An event instant: roots (may be NULL) and/or a time event, each with its own update (one
+ * update for both when the model's update covers time events), between a PRE and a POST
+ * row; then CVODE restarts at t. */
 static int handle_event(atd_cv_run *r, double t, const int *roots, int time_event)
 {
     const double *x = N_VGetArrayPointer(r->xv);
@@ -1056,7 +1058,9 @@ static int handle_event(atd_cv_run *r, double t, const int *roots, int time_even
     }
     if (status == ATD_OK && time_event) {
         r->stats.time_events++;
-        status = update(r, t, NULL);
+        if (roots == NULL || !r->model->update_covers_time_events) {
+            status = update(r, t, NULL);
+        }
     }
     if (status == ATD_OK) {
         status = emit(r, t, x, ATD_ROW_POST_EVENT);

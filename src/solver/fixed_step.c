@@ -24,8 +24,8 @@
  *    With events = ATD_FIXED_EVENTS_GRID there is no bracketing: the sub-step is accepted
  *    as in 4 and the event (roots from the signs at the target) is handled at its end, so a
  *    sub-step costs one integration pass whatever happens in it, and is followed by at most
- *    one event instant (a state event there that coincides with a time event gets both
- *    updates).
+ *    one event instant (a state event there that coincides with a time event is handled
+ *    with it: two updates, or one when the model's update covers time events).
  *    The event comes up to one sub-step late, on a state that has gone past the switching
  *    surface by as much; the model's update projects it back (a clutch that locks sets the
  *    slip to zero) and books the kinetic energy that takes.
@@ -272,7 +272,8 @@ static int update(atd_fixed *f, double t, const int *roots)
 }
 
 /* An event instant at t on f->x: PRE row, the update for the roots (may be NULL) and/or the
- * time event, POST row; then derivatives and indicators afresh. */
+ * time event (one update for both when the model's update covers time events), POST row;
+ * then derivatives and indicators afresh. */
 static int handle_event(atd_fixed *f, double t, const int *roots, int time_event)
 {
     f->n_events += (roots != NULL) + (time_event != 0);
@@ -287,7 +288,9 @@ static int handle_event(atd_fixed *f, double t, const int *roots, int time_event
     }
     if (status == ATD_OK && time_event) {
         f->stats.time_events++;
-        status = update(f, t, NULL);
+        if (roots == NULL || !f->model->update_covers_time_events) {
+            status = update(f, t, NULL);
+        }
     }
     if (status == ATD_OK) {
         status = emit(f, t, f->x, ATD_ROW_POST_EVENT);

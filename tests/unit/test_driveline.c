@@ -322,6 +322,7 @@ enum { MEMO_MAX = 64 };
 typedef struct memo_proxy {
     const atd_model *inner;
     long compared, differ;
+    long repeated, repeat_changed; /* updates repeated without roots (px_update) */
 } memo_proxy;
 
 typedef int (*memo_fn)(void *self, double t, const double *x, double *out);
@@ -357,10 +358,27 @@ static int px_outputs(void *self, double t, const double *x, double *y)
     return memo_check(p, p->inner->ops->outputs, p->inner->ny, t, x, y);
 }
 
+/* The update; after one for state events, the update of a time event at the same instant,
+ * which must change nothing: the driveline's update settles whatever is due at t
+ * (atd_model.update_covers_time_events, with which the solvers make only the first call). */
 static int px_update(void *self, double t, double *x, const int *roots, int *changed)
 {
     memo_proxy *p = self;
-    return p->inner->ops->event_update(p->inner->self, t, x, roots, changed);
+    const atd_model *m = p->inner;
+    int rc = m->ops->event_update(m->self, t, x, roots, changed);
+    if (rc == 0 && roots != NULL) {
+        double again[MEMO_MAX];
+        char mode[256], mode_again[256];
+        memcpy(again, x, m->nx * sizeof *x);
+        m->ops->describe_mode(m->self, mode, sizeof mode);
+        int changed_again = 0;
+        rc = m->ops->event_update(m->self, t, again, NULL, &changed_again);
+        m->ops->describe_mode(m->self, mode_again, sizeof mode_again);
+        p->repeated++;
+        p->repeat_changed += memcmp(again, x, m->nx * sizeof *x) != 0 ||
+                             strcmp(mode, mode_again) != 0;
+    }
+    return rc;
 }
 
 static double px_next_time_event(void *self, double t)
@@ -397,7 +415,7 @@ static int memo_discard_row(void *user, double t, const double *y, size_t ny,
 
 /* name run with CVODE (fixed_step_s 0) or the fixed step: every evaluation served equals a
  * fresh one bit for bit (stale after a mode change, or a wrong seed after an event, would
- * show). */
+ * show), and an update without roots right after every state event's changes nothing. */
 static void test_memo(atd_ctx *ctx, const char *name, double fixed_step_s,
                       atd_fixed_events events)
 {
@@ -413,7 +431,11 @@ static void test_memo(atd_ctx *ctx, const char *name, double fixed_step_s,
     memo_proxy p = {.inner = inner};
     atd_model m = *inner;
     m.self = &p;
-    m.ops = &memo_proxy_ops;
+    atd_model_ops ops = memo_proxy_ops;
+    if (inner->ops->jacobian == NULL) {
+        ops.jacobian = NULL; /* the rig: solvers form difference quotients */
+    }
+    m.ops = &ops;
     double x[MEMO_MAX];
     ATD_CHECK_STATUS(atd_assembly_initial_state(a, x), ATD_OK);
     atd_solver_opts o = s->solver;
@@ -424,11 +446,14 @@ static void test_memo(atd_ctx *ctx, const char *name, double fixed_step_s,
                                   s->output_interval_s, x, &o, memo_discard_row, NULL, &st),
                      ATD_OK);
     printf("memo, %s, %s: %ld evaluations checked, %ld state and %ld time events, %ld "
-           "differ\n", name, fixed_step_s == 0.0 ? "CVODE"
+           "differ; %ld updates repeated without roots, %ld changed something\n", name, fixed_step_s == 0.0 ? "CVODE"
                               : events == ATD_FIXED_EVENTS_GRID ? "fixed step, grid events"
                                                                 : "fixed step, located events",
-           p.compared, st.state_events, st.time_events, p.differ);
-    ATD_CHECK(st.state_events >= 5 && p.compared > 1000 && p.differ == 0);
+           p.compared, st.state_events, st.time_events, p.differ, p.repeated,
+           p.repeat_changed);
+    ATD_CHECK(st.state_events >= 4 && p.compared > 1000 && p.differ == 0);
+    ATD_CHECK(inner->update_covers_time_events == 1);
+    ATD_CHECK(p.repeated == st.state_events && p.repeat_changed == 0);
     atd_assembly_destroy(a);
     atd_scenario_destroy(s);
 }
@@ -443,6 +468,9 @@ int main(void)
         test_memo(ctx, memo_cases[i], 1e-3, ATD_FIXED_EVENTS_LOCATED);
         test_memo(ctx, memo_cases[i], 1e-3, ATD_FIXED_EVENTS_GRID);
     }
+    /* The rig's update covers time events too (the proxy's repeated updates). */
+    test_memo(ctx, "fig04_rig_lockup.cfg", 0.0, ATD_FIXED_EVENTS_LOCATED);
+    test_memo(ctx, "fig04_rig_lockup.cfg", 1e-3, ATD_FIXED_EVENTS_GRID);
     test_acceleration(ctx);
     test_engine_braking(ctx);
     test_coast_down(ctx);

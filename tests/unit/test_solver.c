@@ -403,6 +403,34 @@ static void test_coincident_events(atd_ctx *ctx)
     ATD_CHECK(rec->kind[3] == ATD_ROW_POST_EVENT && rec->t[3] == 0.7513);
     ATD_CHECK_CLOSE(x[0], 1.25 * exp(-0.37 * 2.0), 1e-6, 1e-6);
     free(rec);
+
+    /* A model whose update covers time events gets one call, with the roots, at such an
+     * instant: with CVODE, and in the fixed-step mode with events at the grid, where the
+     * crossing just before the time event is handled at the end of the sub-step that ends
+     * there. The rows and the counters stay the same. */
+    atd_solver_opts fo = ao;
+    fo.fixed_step_s = 1e-3;
+    fo.fixed_events = ATD_FIXED_EVENTS_GRID;
+    for (int covers = 0; covers <= 1; covers++) {
+        for (int fixed = 0; fixed <= 1; fixed++) {
+            clock_switch cc = {.t_sw_s = fixed ? 0.75125 : 0.7513, .t_te_s = 0.7513};
+            atd_model mc = {.self = &cc, .ops = &clock_ops, .nx = 1, .ng = 1, .ny = 1,
+                            .ctx = ctx, .update_covers_time_events = covers};
+            recorder *rc = recorder_new();
+            x[0] = 1.25;
+            ATD_CHECK_STATUS(atd_simulate(ctx, &mc, 0.0, 2.0, 0.5, x, fixed ? &fo : &ao,
+                                          record_row, rc, &st),
+                             ATD_OK);
+            ATD_CHECK(cc.n == (covers ? 1 : 2));
+            ATD_CHECK(cc.order[0] == 1 && cc.when[0] == 0.7513);
+            ATD_CHECK(covers || (cc.order[1] == 2 && cc.when[1] == 0.7513));
+            ATD_CHECK(st.state_events == 1 && st.time_events == 1);
+            ATD_CHECK(rc->n == 5 + 2);
+            ATD_CHECK(rc->kind[2] == ATD_ROW_PRE_EVENT && rc->t[2] == 0.7513);
+            ATD_CHECK(rc->kind[3] == ATD_ROW_POST_EVENT && rc->t[3] == 0.7513);
+            free(rc);
+        }
+    }
 }
 
 /* ---- 4. Coulomb friction: a block that sticks and breaks away -------------------------- */
