@@ -6,3 +6,8 @@ target_link_libraries(atdrive-bench PRIVATE atdrive_static)
 target_compile_definitions(atdrive-bench PRIVATE ATD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_custom_target(bench COMMAND atdrive-bench DEPENDS atdrive-bench
                   WORKING_DIRECTORY ${PROJECT_BINARY_DIR} USES_TERMINAL)
+# The benchmark's own check (not a timing): one short run of every part must complete and
+# write its CSV.
+add_test(NAME bench_smoke
+         COMMAND atdrive-bench --repeat 1 --fixed-runs 2 --batch 4
+                 --csv ${CMAKE_CURRENT_BINARY_DIR}/bench_smoke.csv)

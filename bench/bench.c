@@ -1,6 +1,6 @@
 /* atdrive benchmark: one command for the performance figures of docs/performance.md.
  *
- *   atdrive-bench [--repeat N] [--batch N] [--csv FILE] [--scenarios DIR]
+ *   atdrive-bench [--repeat N] [--fixed-runs N] [--batch N] [--csv FILE] [--scenarios DIR]
  *
  * It measures, in this order and in one process:
  *  1. the machine and a calibration workload (a fixed floating-point loop): every time is
@@ -15,7 +15,8 @@
  *     the model evaluations account for (counts times isolated costs);
  *  4. the fixed-step mode at h = 1 ms on the driveline scenarios: median and worst cost per
  *     step (the worst both in one run and as the worst over steps of the per-step minimum
- *     over the repeats, which removes preemption by other processes);
+ *     over the runs, which removes preemption by other processes, and for the steps with
+ *     events also their median over the runs);
  *  5. a batch of variants of fig11_engine_braking on one thread and on two;
  *  6. the converter map: 10,000 steady points.
  * Results go to a table on stdout and to a CSV (one line per case and metric). */
@@ -80,6 +81,7 @@ typedef struct bench {
     FILE *csv;
     double cal_s;
     int repeat;
+    int fixed_runs;
     long batch;
     const char *dir;
     atd_ctx *ctx;
@@ -331,7 +333,7 @@ static int run_scenarios(const bench *b, const eval_costs *c)
 
 /* ---- 4. fixed step ------------------------------------------------------------------------ */
 
-enum { FIXED_MAX_RUNS = 31 };
+enum { FIXED_MAX_RUNS = 1000, FIXED_MAX_EVENT_STEPS = 256 };
 
 /* Timings of one event policy in run_fixed. */
 typedef struct fixed_case {
@@ -340,13 +342,18 @@ typedef struct fixed_case {
     atd_fixed *f;
     double *per, *best; /* per step: this run, minimum over the runs */
     double worst_raw;
-    double run_med[FIXED_MAX_RUNS];
+    double *run_med;    /* per run: its median step */
     long event_steps;
+    /* The steps with events (the first FIXED_MAX_EVENT_STEPS of them) and their cost in
+     * every run: ev_cost[j * runs + rep]. */
+    size_t ev_step[FIXED_MAX_EVENT_STEPS];
+    int n_ev;
+    double *ev_cost;
 } fixed_case;
 
 /* One timed run of fc: every step of a whole run. */
 static int fixed_run(atd_assembly *a, const atd_scenario *s, fixed_case *fc, size_t n_steps,
-                     int rep, double *x0, double *sorted)
+                     int rep, int runs, double *x0, double *sorted)
 {
     atd_assembly_initial_state(a, x0);
     int status = atd_fixed_start(fc->f, s->t_start_s, s->t_start_s + s->duration_s,
@@ -362,9 +369,15 @@ static int fixed_run(atd_assembly *a, const atd_scenario *s, fixed_case *fc, siz
             atd_solver_stats st;
             atd_fixed_get_stats(fc->f, &st);
             long ev = st.state_events + st.time_events;
+            if (ev != events_before && fc->n_ev < FIXED_MAX_EVENT_STEPS) {
+                fc->ev_step[fc->n_ev++] = i;
+            }
             fc->event_steps += ev != events_before;
             events_before = ev;
         }
+    }
+    for (int j = 0; !status && j < fc->n_ev; j++) {
+        fc->ev_cost[(size_t)j * (size_t)runs + (size_t)rep] = fc->per[fc->ev_step[j]];
     }
     memcpy(sorted, fc->per, n_steps * sizeof *sorted);
     fc->run_med[rep] = median(sorted, n_steps);
@@ -372,8 +385,18 @@ static int fixed_run(atd_assembly *a, const atd_scenario *s, fixed_case *fc, siz
 }
 
 static void fixed_report(const bench *b, const char *name, fixed_case *fc, size_t n_steps,
-                         int reps, double *sorted)
+                         int reps, double t0, double *sorted)
 {
+    size_t i_worst = 0;
+    for (size_t i = 1; i < n_steps; i++) {
+        i_worst = fc->best[i] > fc->best[i_worst] ? i : i_worst;
+    }
+    /* The event step that is dearest in a typical run: the largest median over the runs. */
+    double ev_typical = 0.0;
+    for (int j = 0; j < fc->n_ev; j++) {
+        ev_typical = fmax(ev_typical, median(fc->ev_cost + (size_t)j * (size_t)reps,
+                                             (size_t)reps));
+    }
     double med = median(fc->run_med, (size_t)reps);
     memcpy(sorted, fc->best, n_steps * sizeof *sorted);
     double med_best = median(sorted, n_steps);
@@ -382,7 +405,9 @@ static void fixed_report(const bench *b, const char *name, fixed_case *fc, size_
     printf("%-22s %-7s %7.3f %7.3f %7.3f %7.3f %6.2f %8.0f %7ld\n", name, fc->label,
            med * 1e6, med_best * 1e6, p999 * 1e6, worst_best * 1e6, worst_best / med_best,
            FIXED_STEP_S / med, fc->event_steps);
-    printf("%-30s (worst single step of all runs, with preemption: %.1f us)\n", "",
+    printf("%-30s (worst: the step to t = %.3f s; the dearest event step, median over the "
+           "runs: %.3f us;\n%-31s worst single step of all runs, with preemption: %.1f us)\n", "",
+           t0 + (double)(i_worst + 1) * FIXED_STEP_S, ev_typical * 1e6, "",
            fc->worst_raw * 1e6);
     char what[128];
     snprintf(what, sizeof what, "%s_events_%s", name, fc->label);
@@ -393,6 +418,8 @@ static void fixed_report(const bench *b, const char *name, fixed_case *fc, size_
     record(b, what, "fixed_step_cost_worst_of_minima", worst_best, "s");
     record(b, what, "fixed_step_worst_over_median", worst_best / med_best, "-");
     record(b, what, "fixed_step_cost_worst_raw", fc->worst_raw, "s");
+    record(b, what, "fixed_step_worst_end_time", t0 + (double)(i_worst + 1) * FIXED_STEP_S, "s");
+    record(b, what, "fixed_step_event_cost_worst_median_over_runs", ev_typical, "s");
     record(b, what, "fixed_step_real_time_factor", FIXED_STEP_S / med, "-");
     record(b, what, "fixed_steps_with_events", (double)fc->event_steps, "-");
 }
@@ -410,13 +437,16 @@ static int run_fixed(const bench *b, const char *name)
     }
     const atd_model *m = atd_assembly_model(a);
     size_t n_steps = (size_t)ceil(s->duration_s / FIXED_STEP_S - 1e-9);
-    /* Enough runs for the per-step minima (a run is 30-50 ms). */
-    int reps = b->repeat < FIXED_MAX_RUNS ? b->repeat : FIXED_MAX_RUNS;
+    /* Enough runs for the per-step minima to settle (a run is 30-50 ms): a step with an event
+     * pays for caches that the steps before it have taken over, by an amount that varies
+     * from run to run with what else the machine runs. */
+    int reps = b->fixed_runs;
     fixed_case fc[2] = {{.events = ATD_FIXED_EVENTS_LOCATED, .label = "located"},
                         {.events = ATD_FIXED_EVENTS_GRID, .label = "grid"}};
     double *mem = malloc(sizeof(double) * n_steps * 5);
+    double *per_run = malloc(sizeof(double) * (size_t)reps * (2 + 2 * FIXED_MAX_EVENT_STEPS));
     double *x0 = calloc(m->nx, sizeof *x0);
-    int status = mem == NULL || x0 == NULL;
+    int status = mem == NULL || per_run == NULL || x0 == NULL;
     double *sorted = status ? NULL : mem + 4 * n_steps;
     for (int c = 0; c < 2 && !status; c++) {
         atd_fixed_opts o;
@@ -426,6 +456,8 @@ static int run_fixed(const bench *b, const char *name)
         fc[c].f = atd_fixed_create(b->ctx, m, &o);
         fc[c].per = mem + (size_t)(2 * c) * n_steps;
         fc[c].best = fc[c].per + n_steps;
+        fc[c].run_med = per_run + (size_t)c * (size_t)reps * (1 + FIXED_MAX_EVENT_STEPS);
+        fc[c].ev_cost = fc[c].run_med + reps;
         for (size_t i = 0; i < n_steps; i++) {
             fc[c].best[i] = INFINITY;
         }
@@ -433,17 +465,18 @@ static int run_fixed(const bench *b, const char *name)
     }
     for (int rep = 0; !status && rep < reps; rep++) {
         for (int c = 0; c < 2 && !status; c++) {
-            status = fixed_run(a, s, &fc[c], n_steps, rep, x0, sorted);
+            status = fixed_run(a, s, &fc[c], n_steps, rep, reps, x0, sorted);
         }
     }
     if (status) {
         fprintf(stderr, "atdrive-bench: fixed step %s: %s\n", name, atd_ctx_message(b->ctx));
     } else {
         for (int c = 0; c < 2; c++) {
-            fixed_report(b, name, &fc[c], n_steps, reps, sorted);
+            fixed_report(b, name, &fc[c], n_steps, reps, s->t_start_s, sorted);
         }
     }
     free(mem);
+    free(per_run);
     free(x0);
     for (int c = 0; c < 2; c++) {
         atd_fixed_destroy(fc[c].f);
@@ -580,11 +613,14 @@ static int run_map(const bench *b, double *times)
 
 int main(int argc, char **argv)
 {
-    bench b = {.repeat = 21, .batch = 1000, .dir = ATD_SOURCE_DIR "/scenarios"};
+    bench b = {.repeat = 21, .fixed_runs = 101, .batch = 1000,
+               .dir = ATD_SOURCE_DIR "/scenarios"};
     const char *csv_path = "bench_results.csv";
     for (int i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--repeat") == 0 && i + 1 < argc) {
             b.repeat = atoi(argv[++i]);
+        } else if (strcmp(argv[i], "--fixed-runs") == 0 && i + 1 < argc) {
+            b.fixed_runs = atoi(argv[++i]);
         } else if (strcmp(argv[i], "--batch") == 0 && i + 1 < argc) {
             b.batch = atol(argv[++i]);
         } else if (strcmp(argv[i], "--csv") == 0 && i + 1 < argc) {
@@ -592,14 +628,15 @@ int main(int argc, char **argv)
         } else if (strcmp(argv[i], "--scenarios") == 0 && i + 1 < argc) {
             b.dir = argv[++i];
         } else {
-            fprintf(stderr, "usage: atdrive-bench [--repeat N] [--batch N] [--csv FILE] "
-                            "[--scenarios DIR]\n");
+            fprintf(stderr, "usage: atdrive-bench [--repeat N] [--fixed-runs N] [--batch N] "
+                            "[--csv FILE] [--scenarios DIR]\n");
             return 2;
         }
     }
-    if (b.repeat < 1 || b.repeat > MAX_REPEAT || b.batch < 1 || b.batch > 1000000) {
-        fprintf(stderr, "atdrive-bench: --repeat must be 1..%d and --batch 1..1000000\n",
-                MAX_REPEAT);
+    if (b.repeat < 1 || b.repeat > MAX_REPEAT || b.fixed_runs < 1 ||
+        b.fixed_runs > FIXED_MAX_RUNS || b.batch < 1 || b.batch > 1000000) {
+        fprintf(stderr, "atdrive-bench: --repeat must be 1..%d, --fixed-runs 1..%d and --batch "
+                "1..1000000\n", MAX_REPEAT, (int)FIXED_MAX_RUNS);
         return 2;
     }
     char machine[512];
@@ -636,8 +673,9 @@ int main(int argc, char **argv)
         record(&b, "driveline_eval", "jacobian_difference_quotients", c.dq_jac_s, "s");
         status = run_scenarios(&b, &c);
     }
-    printf("\nFixed step h = %g ms (RK4, rows every output interval), cost per step in us:\n"
-           "%-22s %-7s %7s %7s %7s %7s %6s %8s %7s\n", FIXED_STEP_S * 1e3, "case", "events",
+    printf("\nFixed step h = %g ms (RK4, rows every output interval), cost per step in us, %d "
+           "runs:\n%-22s %-7s %7s %7s %7s %7s %6s %8s %7s\n", FIXED_STEP_S * 1e3, b.fixed_runs,
+           "case", "events",
            "median", "med min", "p99.9", "worst", "w/med", "x real", "evt stp");
     static const char *const fixed_cases[] = {"fig07_accel_lockup", "fig11_engine_braking",
                                               "fig11_neutral_coast"};

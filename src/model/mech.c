@@ -334,11 +334,16 @@ void atd_mech_store(const atd_mech *m, const double *v, double *x)
 
 double atd_mech_kinetic_energy(const atd_mech *m, const double *v)
 {
+    /* 1/2 v.(M v): the rows of M v do not depend on one another, so they are summed side by
+     * side instead of as one chain of n^2 additions (this runs at every event and every
+     * output row). */
     double e = 0.0;
     for (int i = 0; i < m->n; i++) {
+        double mv = 0.0;
         for (int j = 0; j < m->n; j++) {
-            e += v[i] * m->mass[i][j] * v[j];
+            mv += m->mass[i][j] * v[j];
         }
+        e += v[i] * mv;
     }
     return 0.5 * e;
 }
@@ -350,8 +355,8 @@ int atd_mech_engage(atd_mech *m, atd_con k, double *v, int zero_i, double *loss_
     if (atd_mech_factor(m) != 0) {
         return -1;
     }
-    double projected_J; /* the whole change, the zeroing included, is booked below */
-    if (atd_mech_project(m, v, &projected_J) != 0) {
+    /* The whole change, the zeroing included, is booked below. */
+    if (atd_mech_project(m, v, NULL) != 0) {
         return -1;
     }
     if (zero_i >= 0) {
@@ -370,7 +375,9 @@ int atd_mech_project(const atd_mech *m, double *v, double *loss_J)
      * projection along them could gain energy when coasting, where the wheel sees 1/eta). */
     int n = m->n;
     double g[ATD_CON_COUNT][ATD_V_MAX];
-    *loss_J = 0.0;
+    if (loss_J != NULL) {
+        *loss_J = 0.0;
+    }
     int k = active_rows(m, g, NULL, NULL);
     if (k <= 0) {
         return 0;
@@ -388,12 +395,14 @@ int atd_mech_project(const atd_mech *m, double *v, double *loss_J)
     if (small_solve(k, sm, 1, mu) != 0) {
         return -1; /* dependent constraints */
     }
-    double before = atd_mech_kinetic_energy(m, v);
+    double before = loss_J != NULL ? atd_mech_kinetic_energy(m, v) : 0.0;
     for (int j = 0; j < k; j++) {
         for (int i = 0; i < n; i++) {
             v[i] -= y[j][i] * mu[j][0];
         }
     }
-    *loss_J = before - atd_mech_kinetic_energy(m, v);
+    if (loss_J != NULL) {
+        *loss_J = before - atd_mech_kinetic_energy(m, v);
+    }
     return 0;
 }

@@ -140,6 +140,14 @@ static void test_solve_and_project(atd_mech *m, unsigned mask, double eff, unsig
         memcpy(vp, v, sizeof vp);
         double loss = NAN;
         ATD_CHECK(atd_mech_project(m, vp, &loss) == 0);
+        /* Without the energy asked for, the same projection. */
+        double vn[N];
+        memcpy(vn, v, sizeof vn);
+        ATD_CHECK(atd_mech_project(m, vn, NULL) == 0);
+        ATD_CHECK(memcmp(vn, vp, sizeof vn) == 0);
+        /* The model's kinetic energy is the test's own 1/2 v^T M v. */
+        ATD_CHECK_CLOSE(atd_mech_kinetic_energy(m, v), kinetic(m, v), 0.0,
+                        1e-14 * kinetic(m, v));
         double before = kinetic(m, v);
         for (int i = 0; i < N; i++) {
             dvel[i] = vp[i] - v[i];
