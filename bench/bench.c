@@ -424,9 +424,43 @@ static void fixed_report(const bench *b, const char *name, fixed_case *fc, size_
     record(b, what, "fixed_steps_with_events", (double)fc->event_steps, "-");
 }
 
+/* Runs of the warm measurement (their minima vary little). */
+#define FIXED_WARM_RUNS 21
+
+/* The grid policy's steps right after the same step of an identical run (its leader, on
+ * its own assembly, one step ahead in lockstep): what a step costs with its code and the
+ * branch history already in place, against the cold cost that fixed_run measures. The
+ * per-step minima over the runs go to best. Returns the status. */
+static int fixed_warm(atd_scenario *s, atd_assembly *lead_a, atd_fixed *lead,
+                      atd_assembly *a, atd_fixed *f, size_t n_steps, int runs, double *x0,
+                      double *best)
+{
+    int status = 0;
+    for (size_t i = 0; i < n_steps; i++) {
+        best[i] = INFINITY;
+    }
+    for (int rep = 0; !status && rep < runs; rep++) {
+        double t1 = s->t_start_s + s->duration_s;
+        atd_assembly_initial_state(lead_a, x0);
+        status = atd_fixed_start(lead, s->t_start_s, t1, s->output_interval_s, x0, discard_row,
+                                 NULL) != ATD_OK;
+        atd_assembly_initial_state(a, x0);
+        status = status || atd_fixed_start(f, s->t_start_s, t1, s->output_interval_s, x0,
+                                           discard_row, NULL) != ATD_OK;
+        for (size_t i = 0; !status && i < n_steps; i++) {
+            status = atd_fixed_step(lead) != ATD_OK;
+            double t0 = now_s();
+            status = status || atd_fixed_step(f) != ATD_OK;
+            best[i] = fmin(best[i], now_s() - t0);
+        }
+    }
+    return status;
+}
+
 /* Per-step cost of the fixed-step mode on one scenario, with state events located and at
  * the grid: the runs of the two alternate, so that both see the same load, and each step's
- * minimum over the runs sheds preemption and the machine's slower spells. */
+ * minimum over the runs sheds preemption and the machine's slower spells. Then the grid
+ * policy warm (fixed_warm). */
 static int run_fixed(const bench *b, const char *name)
 {
     atd_scenario *s = load(b, name);
@@ -468,13 +502,48 @@ static int run_fixed(const bench *b, const char *name)
             status = fixed_run(a, s, &fc[c], n_steps, rep, reps, x0, sorted);
         }
     }
+    /* The warm grid steps, on a second assembly that leads and the grid case's integrator
+     * (its runs are over) that follows. */
+    atd_assembly *lead_a = status ? NULL : atd_assembly_create(b->ctx, s);
+    atd_fixed_opts og;
+    atd_fixed_opts_default(&og);
+    og.step_s = FIXED_STEP_S;
+    og.events = ATD_FIXED_EVENTS_GRID;
+    atd_fixed *lead = lead_a != NULL ? atd_fixed_create(b->ctx, atd_assembly_model(lead_a), &og)
+                                     : NULL;
+    double *warm = fc[0].per; /* free once the located case's runs are over */
+    status = status || lead == NULL ||
+             fixed_warm(s, lead_a, lead, a, fc[1].f, n_steps, reps < FIXED_WARM_RUNS ? reps :
+                        FIXED_WARM_RUNS, x0, warm);
     if (status) {
         fprintf(stderr, "atdrive-bench: fixed step %s: %s\n", name, atd_ctx_message(b->ctx));
     } else {
         for (int c = 0; c < 2; c++) {
             fixed_report(b, name, &fc[c], n_steps, reps, s->t_start_s, sorted);
         }
+        size_t i_worst = 0;
+        for (size_t i = 1; i < n_steps; i++) {
+            i_worst = warm[i] > warm[i_worst] ? i : i_worst;
+        }
+        double w_worst = warm[i_worst];
+        memcpy(sorted, warm, n_steps * sizeof *sorted);
+        double w_med = median(sorted, n_steps);
+        printf("%-22s %-7s %7s %7.3f %7s %7.3f %6.2f   (warm: each step right after the same "
+               "step of a twin run;\n%-31s worst: the step to t = %.3f s; this step cold, as "
+               "above: %.3f us)\n", name, "warm", "", w_med * 1e6, "", w_worst * 1e6,
+               w_worst / w_med, "", s->t_start_s + (double)(i_worst + 1) * FIXED_STEP_S,
+               fc[1].best[i_worst] * 1e6);
+        char what[128];
+        snprintf(what, sizeof what, "%s_events_grid_warm", name);
+        record(b, what, "fixed_step_cost_median_of_minima", w_med, "s");
+        record(b, what, "fixed_step_cost_worst_of_minima", w_worst, "s");
+        record(b, what, "fixed_step_worst_over_median", w_worst / w_med, "-");
+        record(b, what, "fixed_step_worst_end_time",
+               s->t_start_s + (double)(i_worst + 1) * FIXED_STEP_S, "s");
+        record(b, what, "fixed_step_worst_step_cold", fc[1].best[i_worst], "s");
     }
+    atd_fixed_destroy(lead);
+    atd_assembly_destroy(lead_a);
     free(mem);
     free(per_run);
     free(x0);

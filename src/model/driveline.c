@@ -295,6 +295,10 @@ typedef struct dl_solve_ctx {
     driveline *d;
     const double *x_eng;
     int solved;
+    /* e is the whole evaluation at the speeds e.v in the current modes: the solver's own,
+     * taken over at the start of the update. It serves the first solve only, and only in
+     * the first pass, before any rule has changed a mode. */
+    int whole_valid;
     int engine_valid;
     double t_eng, wp_eng, x_eng_at[ATD_ENG_NX];
     atd_engine_modes em;
@@ -305,6 +309,15 @@ static int dl_solve(void *self, double t, const double *v, double *dv, double *l
 {
     dl_solve_ctx *c = self;
     const driveline *d = c->d;
+    if (c->whole_valid) {
+        c->whole_valid = 0;
+        if (c->t_eng == t && same_bits(c->e.v, v, ATD_V_MAX)) {
+            c->solved = 1;
+            memcpy(dv, c->e.dv, sizeof c->e.dv);
+            memcpy(lambda, c->e.lambda, sizeof c->e.lambda);
+            return 0;
+        }
+    }
     /* The iteration repeats the solve after every mode change; the engine part (two thirds
      * of an evaluation) depends on t, the crank speed, the engine states and the engine
      * modes only, and most changes leave those alone. */
@@ -593,6 +606,7 @@ static int dl_event_update(void *self, double t, double *x, const int *roots, in
          * from (the indicators that found the event, or the row before it): its engine part
          * serves the first solve. */
         sc.e = mm->e;
+        sc.whole_valid = 1;
         sc.engine_valid = 1;
         sc.t_eng = t;
         sc.wp_eng = mm->e.v[ATD_V_P];
@@ -612,6 +626,7 @@ static int dl_event_update(void *self, double t, double *x, const int *roots, in
                               cap * d->s.lockup.static_factor, &d->flags, dl_solve, &sc,
                               &d->event_loss_J);
         }
+        sc.whole_valid = 0;
         if (c == 0) {
             /* The converter rules changed nothing, so their solve (they begin with one) holds
              * for the modes and speeds as they are. */

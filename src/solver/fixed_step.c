@@ -36,7 +36,8 @@
  * (on the interpolant), or else the sign of its first non-zero value at a sub-step end,
  * without an event (CVODE treats indicators that are zero at a restart in the same way). The limits on
  * events per instant and per run are the CVODE driver's; with events at the grid, updates at
- * consecutive grid points count as one instant (a chattering model switches at every one).
+ * consecutive grid points count as one instant (a chattering model switches at every one);
+ * located updates less than two event_tol_s apart (one bracket each) count as one instant.
  *
  * Accuracy: RK4 and the Hermite interpolant are of fourth order in h, so samples and located
  * event times carry errors of order h^4; with events at the grid, event times are late by up
@@ -90,6 +91,12 @@ struct atd_fixed {
     atd_root_search rs; /* reference signs sref, strict crossings */
     double tb;          /* end of the sub-step being searched for a crossing */
     double *y; /* ny outputs */
+    /* The outputs in y belong to (y_t, y_x) in the current modes (y_valid): a row at the same
+     * instant and state (the POST row and the sample an event falls on) reuses them. Every
+     * event update clears y_valid, since the outputs depend on the modes. */
+    double *y_x;
+    double y_t;
+    int y_valid;
 
     double t_instant; /* time of the last event update */
     int n_instant;    /* event updates in the current instant */
@@ -214,11 +221,16 @@ static int emit(atd_fixed *f, double t, const double *x, atd_row_kind kind)
     if (f->row == NULL) {
         return ATD_OK;
     }
-    if (m->ny > 0) {
+    if (m->ny > 0 && !(f->y_valid && t == f->y_t &&
+                       memcmp(x, f->y_x, m->nx * sizeof *x) == 0)) {
+        f->y_valid = 0;
         int rc = m->ops->outputs(m->self, t, x, f->y);
         if (rc != 0) {
             return fail(f, ATD_ERR_MODEL, t, "model outputs returned %d", rc);
         }
+        memcpy(f->y_x, x, m->nx * sizeof *x);
+        f->y_t = t;
+        f->y_valid = 1;
     }
     f->stats.rows++;
     int rc = f->row(f->user, t, f->y, m->ny, kind);
@@ -244,6 +256,10 @@ static int update(atd_fixed *f, double t, const int *roots)
     double window = same_instant_tol(t);
     if (grid) {
         window = fmax(window, f->opts.step_s * (1.0 + 1e-9));
+    } else {
+        /* Located events are known to event_tol_s: two of them that close cannot be told
+         * apart, and a model that switches again at once is found one bracket later. */
+        window = fmax(window, 2.0 * f->opts.event_tol_s);
     }
     if (f->n_instant > 0 && fabs(t - f->t_instant) <= window) {
         f->n_instant++;
@@ -258,6 +274,7 @@ static int update(atd_fixed *f, double t, const int *roots)
                     grid ? " or at consecutive grid points" : "");
     }
     int changed = 0;
+    f->y_valid = 0;
     int rc = m->ops->event_update(m->self, t, f->x, roots, &changed);
     if (rc != 0) {
         return fail(f, ATD_ERR_MODEL, t, "model event_update returned %d", rc);
@@ -562,9 +579,9 @@ atd_fixed *atd_fixed_create(atd_ctx *ctx, const atd_model *model, const atd_fixe
     f->opts = o;
     size_t nx = model->nx, ng = model->ng > 0 ? model->ng : 1;
     size_t ny = model->ny > 0 ? model->ny : 1;
-    /* One block of 9 state-sized vectors and the outputs, one of 4 indicator-sized ones, one
-     * of the integer flags. */
-    f->x = malloc((9 * nx + ny) * sizeof *f->x);
+    /* One block of 10 state-sized vectors and the outputs, one of 4 indicator-sized ones,
+     * one of the integer flags. */
+    f->x = malloc((10 * nx + ny) * sizeof *f->x);
     f->g = malloc(4 * ng * sizeof *f->g);
     f->sref = malloc(2 * ng * sizeof *f->sref);
     if (f->x == NULL || f->g == NULL || f->sref == NULL) {
@@ -581,7 +598,8 @@ atd_fixed *atd_fixed_create(atd_ctx *ctx, const atd_model *model, const atd_fixe
     f->x1 = f->x + 6 * nx;
     f->f1 = f->x + 7 * nx;
     f->xi = f->x + 8 * nx;
-    f->y = f->x + 9 * nx;
+    f->y_x = f->x + 9 * nx;
+    f->y = f->x + 10 * nx;
     f->g1 = f->g + ng;
     f->gi = f->g + 2 * ng;
     f->glo = f->g + 3 * ng;
@@ -625,6 +643,7 @@ int atd_fixed_start(atd_fixed *f, double t0, double t_end, double output_interva
     f->finished = 0;
     f->n_instant = 0;
     f->n_events = 0;
+    f->y_valid = 0;
     int status = update(f, t0, NULL);
     if (status == ATD_OK) {
         status = derivatives(f, t0, f->x, f->f);
@@ -649,6 +668,9 @@ int atd_fixed_step(atd_fixed *f)
     if (f->finished) {
         return ATD_OK;
     }
+    /* Outputs are reused within one call only: between calls, an embedding program may
+     * change what the model reads. */
+    f->y_valid = 0;
     double t_grid = snap_to_end(f, fmin(f->t0 + (double)(f->n_grid + 1) * f->opts.step_s,
                                         f->t_end));
     for (;;) {

@@ -2,6 +2,7 @@
  * root_locate.h. */
 #include "solver/root_locate.h"
 
+#include <float.h>
 #include <math.h>
 #include <string.h>
 
@@ -93,7 +94,10 @@ int atd_root_locate(const atd_root_search *s, double tlo, double thi, double tol
     double alpha = 1.0;
     int side = 0, side_prev = -1;
     *at_last = 0;
-    while (thi - tlo > tol) {
+    /* A bracket closed by a trial one tolerance inside an end is as wide as tol only to the
+     * round-off of t; without the slack that round-off cost one more trial. */
+    double slack = 4.0 * DBL_EPSILON * fmax(fabs(tlo), fabs(thi));
+    while (thi - tlo > tol + slack) {
         /* Illinois: a side kept twice halves the weight of its stale end. */
         alpha = side_prev == side ? (side == 2 ? alpha * 2.0 : alpha * 0.5) : 1.0;
         /* The secant step on the crossed indicator whose zero lies earliest (CVODE's choice:

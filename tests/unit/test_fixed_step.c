@@ -271,6 +271,74 @@ static void test_ball(atd_ctx *ctx)
     free(rec);
 }
 
+/* ---- the cost of bracketing a crossing ------------------------------------------------- */
+
+/* x' = 1 and g = x - c, c moving on by 0.3 at every crossing: the interpolant is exact and g
+ * linear along it, so the secant trial lands on the root and one more trial, a tolerance
+ * beside it, closes the bracket. */
+typedef struct ramp {
+    double c;
+} ramp;
+
+static int ramp_derivatives(void *self, double t, const double *x, double *dxdt)
+{
+    (void)self;
+    (void)t;
+    (void)x;
+    dxdt[0] = 1.0;
+    return 0;
+}
+
+static int ramp_indicators(void *self, double t, const double *x, double *g)
+{
+    const ramp *r = self;
+    (void)t;
+    g[0] = x[0] - r->c;
+    return 0;
+}
+
+static int ramp_update(void *self, double t, double *x, const int *roots, int *changed)
+{
+    ramp *r = self;
+    (void)t;
+    (void)x;
+    *changed = 0;
+    if (roots != NULL && roots[0] != 0) {
+        r->c += 0.3;
+    }
+    return 0;
+}
+
+static void test_bracket_trials(atd_ctx *ctx)
+{
+    static const atd_model_ops ops = {.derivatives = ramp_derivatives,
+                                      .event_indicators = ramp_indicators,
+                                      .event_update = ramp_update};
+    long extra = 0, events = 0;
+    for (int k = 0; k < 200; k++) {
+        ramp r = {.c = 0.1 + 0.0013 * k};
+        atd_model m = {.self = &r, .ops = &ops, .nx = 1, .ng = 1, .ctx = ctx};
+        double x[1] = {0.0};
+        atd_solver_stats st;
+        ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.0, 3.0, 0.5, x, NULL, NULL, NULL, &st),
+                         ATD_OK);
+        long expected = (long)floor((3.0 - (0.1 + 0.0013 * k)) / 0.3) + 1;
+        ATD_CHECK(st.state_events == expected);
+        ATD_CHECK_CLOSE(x[0], 3.0, 1e-12, 0.0);
+        /* Indicator evaluations: one at the start and one at every step end; per event one
+         * after the update and one at the end of the rest of the step; the others are the
+         * bracketing trials. */
+        extra += st.root_evals - st.steps - 1 - 2 * st.state_events;
+        events += st.state_events;
+    }
+    /* The secant trial and the closing one: at most two per event (one when the crossing is
+     * on a grid point). A closing trial lost to the round-off of t made it 2.6. */
+    double trials = (double)extra / (double)events;
+    printf("bracketing a linear crossing: %.3f trials per event\n", trials);
+    ATD_CHECK(trials <= 2.0);
+    ATD_CHECK(trials >= 1.0);
+}
+
 /* ---- an indicator that starts at zero and comes back within the first step ------------- */
 
 /* The model of test_models.h with w inside the first step (h = 1 ms). */
@@ -287,18 +355,33 @@ static void test_zero_start(atd_ctx *ctx)
 
 /* ---- input steps at time events, chattering ------------------------------------------- */
 
+static long n_stepped_outputs;
+
+static int counted_stepped_outputs(void *self, double t, const double *x, double *y)
+{
+    n_stepped_outputs++;
+    return stepped_ops()->outputs(self, t, x, y);
+}
+
 static void test_time_events(atd_ctx *ctx)
 {
     /* 1.2345 s lies inside a step, 2.5 s on the output grid. */
     stepped s = {.a_1_s = 0.873, .t_on_s = 1.2345, .t_off_s = 2.5, .u_on = 3.21};
-    atd_model m = {.self = &s, .ops = stepped_ops(), .nx = 1, .ny = 2, .ctx = ctx};
+    atd_model_ops ops = *stepped_ops();
+    ops.outputs = counted_stepped_outputs;
+    atd_model m = {.self = &s, .ops = &ops, .nx = 1, .ny = 2, .ctx = ctx};
     recorder *rec = calloc(1, sizeof *rec);
     double x[1] = {0.917};
     atd_solver_stats st;
+    n_stepped_outputs = 0;
     ATD_CHECK_STATUS(atd_simulate_fixed(ctx, &m, 0.0, 3.0, 0.5, x, NULL, record_row, rec, &st),
                      ATD_OK);
     ATD_CHECK(st.time_events == 2 && st.state_events == 0);
     ATD_CHECK(rec->n == 7 + 4);
+    /* The SAMPLE at 2.5 s has the POST row's time, state and modes: its outputs are the POST
+     * row's, not computed again. The POST rows have the PRE rows' time and state but not
+     * their modes (u changes), so they are computed afresh (the checks on u below). */
+    ATD_CHECK(n_stepped_outputs == (long)rec->n - 1);
     int seen_on = 0, seen_off = 0;
     for (size_t i = 0; i < rec->n; i++) {
         ATD_CHECK_CLOSE(rec->y[i][0], stepped_exact(&s, 0.917, rec->t[i]), 1e-10, 1e-12);
@@ -563,6 +646,7 @@ int main(void)
     test_ball(ctx);
     test_ball_grid(ctx);
     test_time_events(ctx);
+    test_bracket_trials(ctx);
     test_zero_start(ctx);
     test_cli();
     static const char *const paper[] = {"fig04_rig_lockup", "fig04_rig_open",
