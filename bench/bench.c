@@ -339,8 +339,9 @@ enum { FIXED_MAX_RUNS = 1000, FIXED_MAX_EVENT_STEPS = 256 };
 typedef struct fixed_case {
     atd_fixed_events events;
     const char *label;
+    int flush;          /* other data through the caches before every run (fixed_flush) */
     atd_fixed *f;
-    double *per, *best; /* per step: this run, minimum over the runs */
+    double *best;       /* per step: the minimum over the runs */
     double worst_raw;
     double *run_med;    /* per run: its median step */
     long event_steps;
@@ -351,20 +352,45 @@ typedef struct fixed_case {
     double *ev_cost;
 } fixed_case;
 
-/* One timed run of fc: every step of a whole run. */
-static int fixed_run(atd_assembly *a, const atd_scenario *s, fixed_case *fc, size_t n_steps,
-                     int rep, int runs, double *x0, double *sorted)
+/* Other work between runs: 4 MiB written, twice a core's own caches (L1 and L2) on the
+ * development machine, so that a run meets the code and data of each kind of event, when it
+ * first needs them, where a real-time program that does other things between events would
+ * find them. */
+#define FIXED_FLUSH_BYTES (4u << 20)
+
+static void fixed_flush(void)
 {
+    static unsigned char buf[FIXED_FLUSH_BYTES];
+    static unsigned char round;
+    memset(buf, ++round, sizeof buf);
+    __asm__ volatile("" : : "r"(buf) : "memory"); /* the stores are not dead */
+}
+
+/* A run's median step from a histogram of 1 ns bins (up to 16 us; dearer steps are above
+ * any median), so that a run leaves nothing more in the caches than its steps did. */
+#define FIXED_HIST_BINS 16384
+
+/* One timed run of fc: every step of a whole run. hist: FIXED_HIST_BINS counters. */
+static int fixed_run(atd_assembly *a, const atd_scenario *s, fixed_case *fc, size_t n_steps,
+                     int rep, int runs, double *x0, unsigned *hist)
+{
+    if (fc->flush) {
+        fixed_flush();
+    }
+    memset(hist, 0, FIXED_HIST_BINS * sizeof *hist);
     atd_assembly_initial_state(a, x0);
     int status = atd_fixed_start(fc->f, s->t_start_s, s->t_start_s + s->duration_s,
                                  s->output_interval_s, x0, discard_row, NULL) != ATD_OK;
     long events_before = 0;
+    int j = 0; /* next event step (known from run 0 on) */
     for (size_t i = 0; !status && i < n_steps; i++) {
         double t0 = now_s();
         status = atd_fixed_step(fc->f) != ATD_OK;
-        fc->per[i] = now_s() - t0;
-        fc->best[i] = fmin(fc->best[i], fc->per[i]);
-        fc->worst_raw = fmax(fc->worst_raw, fc->per[i]);
+        double dt = now_s() - t0;
+        fc->best[i] = fmin(fc->best[i], dt);
+        fc->worst_raw = fmax(fc->worst_raw, dt);
+        double bin = floor(dt * 1e9);
+        hist[bin < FIXED_HIST_BINS - 1 ? (size_t)bin : FIXED_HIST_BINS - 1]++;
         if (rep == 0) {
             atd_solver_stats st;
             atd_fixed_get_stats(fc->f, &st);
@@ -375,12 +401,16 @@ static int fixed_run(atd_assembly *a, const atd_scenario *s, fixed_case *fc, siz
             fc->event_steps += ev != events_before;
             events_before = ev;
         }
+        if (j < fc->n_ev && fc->ev_step[j] == i) {
+            fc->ev_cost[(size_t)j * (size_t)runs + (size_t)rep] = dt;
+            j++;
+        }
     }
-    for (int j = 0; !status && j < fc->n_ev; j++) {
-        fc->ev_cost[(size_t)j * (size_t)runs + (size_t)rep] = fc->per[fc->ev_step[j]];
+    size_t below = 0, b = 0;
+    while (b < FIXED_HIST_BINS - 1 && below + hist[b] < (n_steps + 1) / 2) {
+        below += hist[b++];
     }
-    memcpy(sorted, fc->per, n_steps * sizeof *sorted);
-    fc->run_med[rep] = median(sorted, n_steps);
+    fc->run_med[rep] = ((double)b + 0.5) * 1e-9;
     return status;
 }
 
@@ -402,7 +432,7 @@ static void fixed_report(const bench *b, const char *name, fixed_case *fc, size_
     double med_best = median(sorted, n_steps);
     double worst_best = sorted[n_steps - 1];
     double p999 = sorted[(size_t)(0.999 * (double)(n_steps - 1))];
-    printf("%-22s %-7s %7.3f %7.3f %7.3f %7.3f %6.2f %8.0f %7ld\n", name, fc->label,
+    printf("%-22s %-8s %7.3f %7.3f %7.3f %7.3f %6.2f %8.0f %7ld\n", name, fc->label,
            med * 1e6, med_best * 1e6, p999 * 1e6, worst_best * 1e6, worst_best / med_best,
            FIXED_STEP_S / med, fc->event_steps);
     printf("%-30s (worst: the step to t = %.3f s; the dearest event step, median over the "
@@ -457,10 +487,14 @@ static int fixed_warm(atd_scenario *s, atd_assembly *lead_a, atd_fixed *lead,
     return status;
 }
 
+/* Runs of the resident case (back to back, little varying). */
+#define FIXED_RESIDENT_RUNS 51
+
 /* Per-step cost of the fixed-step mode on one scenario, with state events located and at
- * the grid: the runs of the two alternate, so that both see the same load, and each step's
- * minimum over the runs sheds preemption and the machine's slower spells. Then the grid
- * policy warm (fixed_warm). */
+ * the grid: the runs of the two alternate, so that both see the same load, each after other
+ * data has gone through the caches (fixed_flush), and each step's minimum over the runs sheds
+ * preemption and the machine's slower spells. Then the grid policy resident (its runs back to
+ * back, nothing between them) and warm (fixed_warm). */
 static int run_fixed(const bench *b, const char *name)
 {
     atd_scenario *s = load(b, name);
@@ -475,21 +509,27 @@ static int run_fixed(const bench *b, const char *name)
      * pays for caches that the steps before it have taken over, by an amount that varies
      * from run to run with what else the machine runs. */
     int reps = b->fixed_runs;
-    fixed_case fc[2] = {{.events = ATD_FIXED_EVENTS_LOCATED, .label = "located"},
-                        {.events = ATD_FIXED_EVENTS_GRID, .label = "grid"}};
-    double *mem = malloc(sizeof(double) * n_steps * 5);
-    double *per_run = malloc(sizeof(double) * (size_t)reps * (2 + 2 * FIXED_MAX_EVENT_STEPS));
+    int reps_resident = reps < FIXED_RESIDENT_RUNS ? reps : FIXED_RESIDENT_RUNS;
+    enum { N_CASES = 3 };
+    fixed_case fc[N_CASES] = {
+        {.events = ATD_FIXED_EVENTS_LOCATED, .label = "located", .flush = 1},
+        {.events = ATD_FIXED_EVENTS_GRID, .label = "grid", .flush = 1},
+        {.events = ATD_FIXED_EVENTS_GRID, .label = "resident", .flush = 0}};
+    double *mem = malloc(sizeof(double) * n_steps * (N_CASES + 2));
+    double *per_run =
+        malloc(sizeof(double) * (size_t)reps * N_CASES * (1 + FIXED_MAX_EVENT_STEPS));
+    unsigned *hist = malloc(FIXED_HIST_BINS * sizeof *hist);
     double *x0 = calloc(m->nx, sizeof *x0);
-    int status = mem == NULL || per_run == NULL || x0 == NULL;
-    double *sorted = status ? NULL : mem + 4 * n_steps;
-    for (int c = 0; c < 2 && !status; c++) {
+    int status = mem == NULL || per_run == NULL || hist == NULL || x0 == NULL;
+    double *warm = status ? NULL : mem + N_CASES * n_steps;
+    double *sorted = status ? NULL : warm + n_steps;
+    for (int c = 0; c < N_CASES && !status; c++) {
         atd_fixed_opts o;
         atd_fixed_opts_default(&o);
         o.step_s = FIXED_STEP_S;
         o.events = fc[c].events;
         fc[c].f = atd_fixed_create(b->ctx, m, &o);
-        fc[c].per = mem + (size_t)(2 * c) * n_steps;
-        fc[c].best = fc[c].per + n_steps;
+        fc[c].best = mem + (size_t)c * n_steps;
         fc[c].run_med = per_run + (size_t)c * (size_t)reps * (1 + FIXED_MAX_EVENT_STEPS);
         fc[c].ev_cost = fc[c].run_med + reps;
         for (size_t i = 0; i < n_steps; i++) {
@@ -499,11 +539,14 @@ static int run_fixed(const bench *b, const char *name)
     }
     for (int rep = 0; !status && rep < reps; rep++) {
         for (int c = 0; c < 2 && !status; c++) {
-            status = fixed_run(a, s, &fc[c], n_steps, rep, reps, x0, sorted);
+            status = fixed_run(a, s, &fc[c], n_steps, rep, reps, x0, hist);
         }
     }
-    /* The warm grid steps, on a second assembly that leads and the grid case's integrator
-     * (its runs are over) that follows. */
+    for (int rep = 0; !status && rep < reps_resident; rep++) {
+        status = fixed_run(a, s, &fc[2], n_steps, rep, reps_resident, x0, hist);
+    }
+    /* The warm grid steps, on a second assembly that leads and the resident case's
+     * integrator (its runs are over) that follows. */
     atd_assembly *lead_a = status ? NULL : atd_assembly_create(b->ctx, s);
     atd_fixed_opts og;
     atd_fixed_opts_default(&og);
@@ -511,15 +554,15 @@ static int run_fixed(const bench *b, const char *name)
     og.events = ATD_FIXED_EVENTS_GRID;
     atd_fixed *lead = lead_a != NULL ? atd_fixed_create(b->ctx, atd_assembly_model(lead_a), &og)
                                      : NULL;
-    double *warm = fc[0].per; /* free once the located case's runs are over */
     status = status || lead == NULL ||
-             fixed_warm(s, lead_a, lead, a, fc[1].f, n_steps, reps < FIXED_WARM_RUNS ? reps :
+             fixed_warm(s, lead_a, lead, a, fc[2].f, n_steps, reps < FIXED_WARM_RUNS ? reps :
                         FIXED_WARM_RUNS, x0, warm);
     if (status) {
         fprintf(stderr, "atdrive-bench: fixed step %s: %s\n", name, atd_ctx_message(b->ctx));
     } else {
-        for (int c = 0; c < 2; c++) {
-            fixed_report(b, name, &fc[c], n_steps, reps, s->t_start_s, sorted);
+        for (int c = 0; c < N_CASES; c++) {
+            fixed_report(b, name, &fc[c], n_steps, c == 2 ? reps_resident : reps, s->t_start_s,
+                         sorted);
         }
         size_t i_worst = 0;
         for (size_t i = 1; i < n_steps; i++) {
@@ -528,11 +571,11 @@ static int run_fixed(const bench *b, const char *name)
         double w_worst = warm[i_worst];
         memcpy(sorted, warm, n_steps * sizeof *sorted);
         double w_med = median(sorted, n_steps);
-        printf("%-22s %-7s %7s %7.3f %7s %7.3f %6.2f   (warm: each step right after the same "
-               "step of a twin run;\n%-31s worst: the step to t = %.3f s; this step cold, as "
-               "above: %.3f us)\n", name, "warm", "", w_med * 1e6, "", w_worst * 1e6,
+        printf("%-22s %-8s %7s %7.3f %7s %7.3f %6.2f   (warm: each step right after the same "
+               "step of a twin run;\n%-31s worst: the step to t = %.3f s; this step resident, "
+               "as above: %.3f us)\n", name, "warm", "", w_med * 1e6, "", w_worst * 1e6,
                w_worst / w_med, "", s->t_start_s + (double)(i_worst + 1) * FIXED_STEP_S,
-               fc[1].best[i_worst] * 1e6);
+               fc[2].best[i_worst] * 1e6);
         char what[128];
         snprintf(what, sizeof what, "%s_events_grid_warm", name);
         record(b, what, "fixed_step_cost_median_of_minima", w_med, "s");
@@ -540,14 +583,15 @@ static int run_fixed(const bench *b, const char *name)
         record(b, what, "fixed_step_worst_over_median", w_worst / w_med, "-");
         record(b, what, "fixed_step_worst_end_time",
                s->t_start_s + (double)(i_worst + 1) * FIXED_STEP_S, "s");
-        record(b, what, "fixed_step_worst_step_cold", fc[1].best[i_worst], "s");
+        record(b, what, "fixed_step_worst_step_resident", fc[2].best[i_worst], "s");
     }
     atd_fixed_destroy(lead);
     atd_assembly_destroy(lead_a);
     free(mem);
     free(per_run);
+    free(hist);
     free(x0);
-    for (int c = 0; c < 2; c++) {
+    for (int c = 0; c < N_CASES; c++) {
         atd_fixed_destroy(fc[c].f);
     }
     atd_assembly_destroy(a);
@@ -743,7 +787,9 @@ int main(int argc, char **argv)
         status = run_scenarios(&b, &c);
     }
     printf("\nFixed step h = %g ms (RK4, rows every output interval), cost per step in us, %d "
-           "runs:\n%-22s %-7s %7s %7s %7s %7s %6s %8s %7s\n", FIXED_STEP_S * 1e3, b.fixed_runs,
+           "runs (resident: %d):\n%-22s %-8s %7s %7s %7s %7s %6s %8s %7s\n",
+           FIXED_STEP_S * 1e3, b.fixed_runs,
+           b.fixed_runs < FIXED_RESIDENT_RUNS ? b.fixed_runs : FIXED_RESIDENT_RUNS,
            "case", "events",
            "median", "med min", "p99.9", "worst", "w/med", "x real", "evt stp");
     static const char *const fixed_cases[] = {"fig07_accel_lockup", "fig11_engine_braking",
@@ -754,7 +800,8 @@ int main(int argc, char **argv)
     printf("  median: median step of a run (median of the runs); med min, p99.9, worst: of the "
            "per-step minimum\n  over the runs; w/med = worst / med min; x real = h / median; "
            "evt stp: steps with events;\n  events: located inside the step or handled at the "
-           "grid point (atd_fixed_opts.events).\n\n");
+           "grid point (atd_fixed_opts.events); located and grid\n  runs come after 4 MiB of "
+           "other data through the caches, resident runs (grid) back to back.\n\n");
     status |= run_batch(&b);
     status |= run_map(&b, times);
     free(times);
