@@ -1388,7 +1388,8 @@ int atd_cmd_paper(int argc, char **argv)
     paper P;
     memset(&P, 0, sizeof P);
     P.outdir = "paper";
-    for (int i = 1; i < argc; i++) {
+    /* Every option but --help (which returns) takes a value. */
+    for (int i = 1; i < argc; i += 2) {
         const char *a = argv[i];
         const char *val = i + 1 < argc ? argv[i + 1] : NULL;
         if (strcmp(a, "--help") == 0) {
@@ -1409,7 +1410,6 @@ int atd_cmd_paper(int argc, char **argv)
             paper_usage(stderr);
             return ATD_EXIT_USAGE;
         }
-        i++;
     }
     if (P.scenario_dir == NULL) {
         P.scenario_dir = is_dir(ATD_SCENARIO_DIR) ? ATD_SCENARIO_DIR : "scenarios";

@@ -249,6 +249,11 @@ void atd_html_raw(atd_html *h, const char *markup)
     put(h, markup);
 }
 
+#if defined(__GNUC__)
+static void put_formatted(atd_html *h, const char *fmt, va_list ap)
+    __attribute__((format(printf, 2, 0)));
+#endif
+
 static void put_formatted(atd_html *h, const char *fmt, va_list ap)
 {
     char buf[HTML_TEXT_MAX];
