@@ -603,8 +603,8 @@ static int dl_event_update(void *self, double t, double *x, const int *roots, in
     dl_memo *mm = &d->memo;
     if (mm->valid && mm->t == t && same_bits(mm->x, x, DX_E_ENGINE)) {
         /* The solver's last evaluation was at this point in the modes the update starts
-         * from (the indicators that found the event, or the row before it): its engine part
-         * serves the first solve. */
+         * from (the indicators that found the event, or the row before it): it serves the
+         * first solve whole, and its engine part the later ones while that still holds. */
         sc.e = mm->e;
         sc.whole_valid = 1;
         sc.engine_valid = 1;

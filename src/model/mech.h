@@ -91,9 +91,9 @@ int atd_mech_dependent(const atd_mech *m, int i);
 /* Projects v onto the active constraints preserving the generalized momentum of the free
  * motion (a plastic impact: M (v+ - v) = G^T mu, G v+ = 0, with the constraint rows as the
  * impulse directions: the gear's efficiency does not apply to an impact). *loss_J gets the
- * kinetic energy lost [J], >= 0 up to round-off (loss_J may be NULL). Solves its own system G M^-1 G^T (an
- * event-time operation), independent of atd_mech_factor. Returns 0, or -1 (v unchanged)
- * when the active constraints are dependent. */
+ * kinetic energy lost [J], >= 0 up to round-off (loss_J may be NULL). Solves its own system
+ * G M^-1 G^T (an event-time operation), independent of atd_mech_factor. Returns 0, or -1
+ * (v unchanged) when the active constraints are dependent. */
 int atd_mech_project(const atd_mech *m, double *v, double *loss_J);
 /* Engages constraint k at an event: activates it, refactors, projects v onto the active
  * constraints (atd_mech_project) and then sets coordinate zero_i, which the constraint holds

@@ -30,18 +30,17 @@
  *    move on.
  * 4. A state event: with the tuned kernels the driver evaluates the indicators at the end of
  *    every step and, when one has crossed zero since the last accepted point, brackets the
- *    crossing on CVODE's polynomial after CVODE's rules and with its tolerance
- *    (roots_check below); with the stock kernels CVODE does the same and returns CV_ROOT_RETURN. At the
+ *    crossing on CVODE's polynomial after CVODE's rules and with its tolerance (roots_check
+ *    below); with the stock kernels CVODE does the same and returns CV_ROOT_RETURN. At the
  *    crossing t_r the samples before t_r come first; the root information (+1 upward, -1
- *    downward) goes to event_update. Where an indicator that fired is still
- *    exactly zero at t_r, the event moves forward by a few round-off units, to where it has
- *    its new sign (settle_root). A PRE_EVENT row is emitted before the update
- *    and a POST_EVENT row after it. When the time event te falls in the same instant, it is
- *    handled in the same pass (event_update(roots) then event_update(NULL), both at
- *    max(t_r, te), or the first alone when the model's update covers time events), so it
- *    is never handled twice. CVODE sets its time to the stop time before
- *    it checks for roots, so a crossing exactly at te comes back as a root, not lost in the
- *    restart that follows.
+ *    downward) goes to event_update. Where an indicator that fired is still exactly zero at t_r,
+ *    the event moves forward by a few round-off units, to where it has its new sign
+ *    (settle_root). A PRE_EVENT row is emitted before the update and a POST_EVENT row after it.
+ *    When the time event te falls in the same instant, it is handled in the same pass
+ *    (event_update(roots) then event_update(NULL), both at max(t_r, te), or the first alone when
+ *    the model's update covers time events), so it is never handled twice. CVODE sets its time
+ *    to the stop time before it checks for roots, so a crossing exactly at te comes back as a
+ *    root, not lost in the restart that follows.
  * 5. After every event CVODE is restarted with CVodeReInit at the event time and the
  *    possibly changed x: a mode change makes the right-hand side discontinuous, so the
  *    Nordsieck history must not be carried across it, even when x itself did not change.
@@ -255,10 +254,12 @@ static int fail_cvode(atd_cv_run *r, const char *function, int flag, double t)
             const char *const *names = r->model->state_names;
             if (strcmp(r->cb_name, "derivatives") == 0 && names != NULL &&
                 names[r->cb_index] != NULL) {
-                snprintf(cause, sizeof cause, "; %s gave a non-finite value for d(%s)/dt at t = %.12g s",
-                         r->cb_name, names[r->cb_index], r->cb_t);
+                snprintf(cause, sizeof cause,
+                         "; %s gave a non-finite value for d(%s)/dt at t = %.12g s", r->cb_name,
+                         names[r->cb_index], r->cb_t);
             } else {
-                snprintf(cause, sizeof cause, "; %s gave a non-finite value in component %zu at t = %.12g s",
+                snprintf(cause, sizeof cause,
+                         "; %s gave a non-finite value in component %zu at t = %.12g s",
                          r->cb_name, r->cb_index, r->cb_t);
             }
         } else {
@@ -846,8 +847,9 @@ static int emit(atd_cv_run *r, double t, const double *x, atd_row_kind kind)
  * cvRootfind): an indicator that is exactly zero at a restart has no sign; it takes the sign
  * it has a tenth of the first step later, or, if it is still zero there, its first non-zero
  * sign at a step end, without an event. One that reaches exactly zero from a known sign has
- * crossed. The bracket closes to 100 units of round-off of |t| + |h| (CVODE's tolerance), an
- * exact zero at a trial time ends it, and its right end is the event time. The secant
+ * crossed. The bracket closes to 100 units of round-off of |t| + |h| (CVODE's tolerance; a
+ * few units of round-off of t more are let pass, root_locate.c), an exact zero at a trial
+ * time ends it, and its right end is the event time. The secant
  * trials differ in one detail: one near an end of the bracket is moved one tolerance inside,
  * not a fraction of the bracket, which closes the bracket in fewer evaluations; event times
  * therefore agree with CVODE's to round-off, not to the bit. The indicators are evaluated as

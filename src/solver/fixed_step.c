@@ -34,17 +34,18 @@
  * An indicator that is exactly zero has no sign. It keeps its reference sign; right after an
  * event, an indicator that is zero takes the sign it has a tenth of the first sub-step later
  * (on the interpolant), or else the sign of its first non-zero value at a sub-step end,
- * without an event (CVODE treats indicators that are zero at a restart in the same way). The limits on
- * events per instant and per run are the CVODE driver's; with events at the grid, updates at
- * consecutive grid points count as one instant (a chattering model switches at every one);
- * located updates less than two event_tol_s apart (one bracket each) count as one instant.
+ * without an event (CVODE treats indicators that are zero at a restart in the same way).
+ * The limits on events per instant and per run are the CVODE driver's; with events at the
+ * grid, updates at consecutive grid points count as one instant (a chattering model switches
+ * at every one); located updates less than two event_tol_s apart (one bracket each) count as
+ * one instant.
  *
  * Accuracy: RK4 and the Hermite interpolant are of fourth order in h, so samples and located
  * event times carry errors of order h^4; with events at the grid, event times are late by up
- * to h and the run is of first order in h across each event. Coordinates that a mode freezes have exactly zero
- * derivatives and keep their exact values (speed ratio exactly 1 while locked). There is no
- * error control: a step too large for the model's fastest dynamics shows up as a non-finite
- * derivative, which fails the run. */
+ * to h and the run is of first order in h across each event. Coordinates that a mode freezes
+ * have exactly zero derivatives and keep their exact values (speed ratio exactly 1 while
+ * locked). There is no error control: a step too large for the model's fastest dynamics shows
+ * up as a non-finite derivative, which fails the run. */
 #include <float.h>
 #include <math.h>
 #include <stdarg.h>

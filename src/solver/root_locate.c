@@ -56,8 +56,6 @@ static int crossed_one(const atd_root_search *s, size_t i, double g)
     return s->sref[i] != 0 && (sign(g) == -s->sref[i] || (s->zero_is_crossing && g == 0.0));
 }
 
-/* Without early exit or branches: this runs after every step, and the answer is almost
- * always no. */
 /* Whether some indicator has the opposite sign of its reference in g (zeros aside). */
 static int strictly_crossed(const atd_root_search *s, const double *g)
 {
@@ -68,6 +66,8 @@ static int strictly_crossed(const atd_root_search *s, const double *g)
     return any;
 }
 
+/* Without early exit or branches: this runs after every step, and the answer is almost
+ * always no. */
 int atd_root_crossed(const atd_root_search *s, const double *g)
 {
     int any = 0;
