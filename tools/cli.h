@@ -28,6 +28,12 @@ const char *atd_cli_signal_name(void);
 /* Parses a finite number for option `opt` in [lo, hi]; prints the error and returns -1 on
  * failure. */
 int atd_cli_number(const char *opt, const char *text, double lo, double hi, double *out);
+/* The output options of `atdrive run` that `atdrive check` also takes, to estimate that run's
+ * output: --every N (a whole number of sample rows in [1, 1e9]) and --interval S (> 0 s; the
+ * range that depends on the scenario is checked once it is loaded). `cmd` names the command
+ * in the message ("run"). Print the error and return -1 on bad input. */
+int atd_cli_every(const char *cmd, const char *text, long *every);
+int atd_cli_interval(const char *cmd, const char *text, double *interval_s);
 /* Prints "atdrive: <message>" for the ctx's last error. */
 void atd_cli_report(const atd_ctx *ctx);
 /* Creates directory `dir` (and parents) if missing; prints and returns -1 on failure. */

@@ -86,6 +86,35 @@ int atd_cli_number(const char *opt, const char *text, double lo, double hi, doub
     return 0;
 }
 
+int atd_cli_every(const char *cmd, const char *text, long *every)
+{
+    double v = 0.0;
+    if (atd_cli_number("--every", text, 1.0, 1e9, &v) != 0) {
+        return -1;
+    }
+    if (v != (double)(long)v) {
+        atd_cli_line(stderr, "atdrive %s: --every %s: expected a whole number of sample rows; "
+                     "allowed [1, 1e+09]", cmd, text);
+        return -1;
+    }
+    *every = (long)v;
+    return 0;
+}
+
+int atd_cli_interval(const char *cmd, const char *text, double *interval_s)
+{
+    double v = 0.0;
+    if (atd_cli_number("--interval", text, 0.0, 1e7, &v) != 0) {
+        return -1;
+    }
+    if (!(v > 0.0)) {
+        atd_cli_line(stderr, "atdrive %s: --interval %s: allowed (0, duration_s] s", cmd, text);
+        return -1;
+    }
+    *interval_s = v;
+    return 0;
+}
+
 void atd_cli_report(const atd_ctx *ctx)
 {
     /* Messages carry names, paths and values read from files: printed escaped, so that no

@@ -1,5 +1,6 @@
-/* atdrive check FILE [--max-output-size SIZE]: validate without running; for a scenario, a
- * warning when its output would be larger than SIZE. */
+/* atdrive check FILE [--max-output-size SIZE] [--columns LIST] [--every N] [--interval S]:
+ * validate without running; for a scenario, a warning when the output of `atdrive run` with
+ * the same output options would be larger than SIZE. */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -24,7 +25,8 @@
 
 static void check_usage(FILE *f)
 {
-    fprintf(f, "usage: atdrive check FILE [--max-output-size SIZE]\n\n"
+    fprintf(f, "usage: atdrive check FILE [--max-output-size SIZE] [--columns LIST]\n"
+               "                     [--every N] [--interval S]\n\n"
                "Validates a scenario file (and the parameter files it references), a\n"
                "parameter file (every key, type, range and profile) or a cycle file (.csv,\n"
                ".txt: docs/file-formats.md section 9). Exit status 0 when valid.\n"
@@ -33,7 +35,9 @@ static void check_usage(FILE *f)
                "run knows; times the columns written, at most %.0f bytes a value in CSV, 8 in\n"
                "a .mat file before compression) and warns, on stderr and without changing the\n"
                "exit status, when the CSV could exceed SIZE bytes (default 1G; suffixes k, M,\n"
-               "G, T are powers of 1024) or a .mat file would outgrow its format (4 GiB).\n",
+               "G, T are powers of 1024) or a .mat file would outgrow its format (4 GiB).\n"
+               "--columns, --every and --interval are those of `atdrive run`: the estimate is\n"
+               "then that of the run with the same options.\n",
                CSV_BYTES_PER_VALUE);
 }
 
@@ -70,24 +74,59 @@ static void size_text(double bytes, char *buf, size_t len)
 }
 
 /* The output estimate of a valid scenario file, and the warnings it calls for. */
-static void warn_output_size(const char *file, double limit)
+/* The output options of the run to estimate: --columns (NULL: the scenario's `columns` key or
+ * every output), --every (1) and --interval (0: the scenario's output_interval_s). */
+typedef struct {
+    const char *columns;
+    long every;
+    double interval_s;
+} run_options;
+
+/* Rows of sample kind that `atdrive run --every N` writes of `samples`: the first, every N-th
+ * after it, and the last when --every skipped it. */
+static double written_samples(double samples, long every)
+{
+    double n = (double)every;
+    double kept = ceil(samples / n);
+    return fmod(samples - 1.0, n) != 0.0 ? kept + 1.0 : kept;
+}
+
+static int warn_output_size(const char *file, double limit, const run_options *opt)
 {
     atd_ctx *ctx = atd_ctx_create();
     atd_scenario *sc = ctx != NULL ? atd_scenario_load(ctx, file) : NULL;
     if (sc == NULL) {
         atd_ctx_destroy(ctx);
-        return;
+        return ATD_OK;
     }
     size_t ny = 0;
     const atd_var *vars = atd_scenario_outputs(sc->kind, &ny);
     atd_columns sel;
-    int ok = sc->columns[0] != '\0'
-                 ? atd_columns_parse(vars, ny, sc->columns, &sel, NULL, 0) == ATD_OK
-                 : atd_columns_all(ny, &sel) == ATD_OK;
-    if (ok) {
+    const char *columns = opt->columns != NULL ? opt->columns : sc->columns;
+    char why[700];
+    int rc = ATD_OK;
+    if (columns[0] != '\0' || opt->columns != NULL) {
+        rc = atd_columns_parse(vars, ny, columns, &sel, why, sizeof why);
+        if (rc != ATD_OK) {
+            atd_cli_line(stderr, "atdrive check: --columns %.300s: %s", columns, why);
+        }
+    } else {
+        rc = atd_columns_all(ny, &sel);
+    }
+    double interval_s = sc->output_interval_s;
+    if (rc == ATD_OK && opt->interval_s > 0.0) {
+        rc = atd_output_interval_check(opt->interval_s, sc->t_start_s, sc->duration_s, why,
+                                       sizeof why);
+        if (rc != ATD_OK) {
+            atd_cli_line(stderr, "atdrive check: --interval: %s (%s)", why, file);
+        }
+        interval_s = opt->interval_s;
+    }
+    if (rc == ATD_OK) {
         /* Samples at t0 and every interval up to t_end, which is one whether it falls on the
-         * grid or not. */
-        double rows = ceil(sc->duration_s / sc->output_interval_s * (1.0 - 1e-12)) + 1.0;
+         * grid or not; --every keeps some of them. */
+        double samples = ceil(sc->duration_s / interval_s * (1.0 - 1e-12)) + 1.0;
+        double rows = written_samples(samples, opt->every);
         size_t mat_cols = sel.n + !atd_columns_has_event_kind(&sel);
         double csv = rows * (double)sel.n * CSV_BYTES_PER_VALUE;
         double mat = rows * (double)mat_cols * 8.0;
@@ -97,14 +136,18 @@ static void warn_output_size(const char *file, double limit)
         size_text(limit, lim_s, sizeof lim_s);
         char shown[1024];
         atd_text_escape(file, shown, sizeof shown);
+        char thinned[48] = "";
+        if (opt->every > 1) {
+            snprintf(thinned, sizeof thinned, ", one sample row in %ld", opt->every);
+        }
         if (csv > limit) {
             atd_cli_line(stderr, "atdrive check: warning: %s: the run writes at least %.0f "
-                         "rows (duration_s = %g s / output_interval_s = %g s, plus two rows "
-                         "per event) of %zu columns: up to %s as CSV, %s of values in a .mat "
-                         "file; above the stated size %s (--max-output-size); fewer columns "
-                         "(columns, --columns), atdrive run --every N or a larger "
-                         "output_interval_s make it smaller", shown, rows, sc->duration_s,
-                         sc->output_interval_s, sel.n, csv_s, mat_s, lim_s);
+                         "rows (duration_s = %g s / output_interval_s = %g s%s, "
+                         "plus two rows per event) of %zu columns: up to %s as CSV, %s "
+                         "of values in a .mat file; above the stated size %s "
+                         "(--max-output-size); fewer columns (columns, --columns), atdrive run "
+                         "--every N or a larger output_interval_s make it smaller", shown, rows,
+                         sc->duration_s, interval_s, thinned, sel.n, csv_s, mat_s, lim_s);
         }
         size_t max_rows = atd_mat_max_rows(mat_cols);
         if (rows > (double)max_rows) {
@@ -116,12 +159,14 @@ static void warn_output_size(const char *file, double limit)
     }
     atd_scenario_destroy(sc);
     atd_ctx_destroy(ctx);
+    return rc;
 }
 
 static int check_command(int argc, char **argv, int parse_only)
 {
     const char *file = NULL;
     double limit = DEFAULT_MAX_OUTPUT_BYTES;
+    run_options opt = {NULL, 1, 0.0};
     for (int i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--help") == 0) {
             check_usage(stdout);
@@ -139,10 +184,28 @@ static int check_command(int argc, char **argv, int parse_only)
             }
             continue;
         }
+        if (strcmp(argv[i], "--columns") == 0 && i + 1 < argc) {
+            opt.columns = argv[++i];
+            continue;
+        }
+        if (strcmp(argv[i], "--every") == 0) {
+            if (atd_cli_every("check", i + 1 < argc ? argv[++i] : NULL, &opt.every) != 0) {
+                return ATD_EXIT_USAGE;
+            }
+            continue;
+        }
+        if (strcmp(argv[i], "--interval") == 0) {
+            if (atd_cli_interval("check", i + 1 < argc ? argv[++i] : NULL, &opt.interval_s) !=
+                0) {
+                return ATD_EXIT_USAGE;
+            }
+            continue;
+        }
         if (argv[i][0] == '-' || file != NULL) {
             char shown[256];
             fprintf(stderr, "atdrive check: unexpected argument '%s' (usage: atdrive check FILE "
-                    "[--max-output-size SIZE])\n", atd_text_escape(argv[i], shown, sizeof shown));
+                    "[--max-output-size SIZE] [--columns LIST] [--every N] [--interval S])\n",
+                    atd_text_escape(argv[i], shown, sizeof shown));
             return ATD_EXIT_USAGE;
         }
         file = argv[i];
@@ -170,7 +233,11 @@ static int check_command(int argc, char **argv, int parse_only)
         printf("%s: ok: %s\n", atd_text_escape(file, shown, sizeof shown), summary);
         /* atd_check_file's summary of a scenario starts so (atdrive/io.h). */
         if (strncmp(summary, "scenario ", 9) == 0) {
-            warn_output_size(file, limit);
+            rc = warn_output_size(file, limit, &opt);
+        } else if (opt.columns != NULL || opt.every != 1 || opt.interval_s > 0.0) {
+            atd_cli_line(stderr, "atdrive check: --columns, --every and --interval apply to a "
+                         "scenario file only; %s is not one", shown);
+            rc = ATD_ERR_INVALID;
         }
     }
     atd_ctx_destroy(ctx);

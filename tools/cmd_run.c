@@ -112,7 +112,7 @@ static void log_line(run_state *s, const char *fmt, ...)
     }
     va_list ap;
     va_start(ap, fmt);
-    vprintf(fmt, ap);
+    vfprintf(stdout, fmt, ap);
     va_end(ap);
     s->logged++;
 }
@@ -529,7 +529,8 @@ static int run_command(int argc, char **argv, int parse_only)
 {
     const char *file = NULL, *outdir = ".", *columns = NULL;
     int quiet = 0, mat = 0;
-    double fixed_step_s = 0.0, every = 1.0, interval_s = 0.0;
+    double fixed_step_s = 0.0, interval_s = 0.0;
+    long every = 1;
     const char *fixed_events = NULL;
     for (int i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--help") == 0) {
@@ -547,25 +548,11 @@ static int run_command(int argc, char **argv, int parse_only)
         } else if (strcmp(argv[i], "--columns") == 0 && i + 1 < argc) {
             columns = argv[++i];
         } else if (strcmp(argv[i], "--every") == 0) {
-            if (atd_cli_number("--every", i + 1 < argc ? argv[++i] : NULL, 1.0, 1e9, &every) !=
-                0) {
-                return ATD_EXIT_USAGE;
-            }
-            if (every != (double)(long)every) {
-                atd_cli_line(stderr, "atdrive run: --every %s: expected a whole number of "
-                             "sample rows; allowed [1, 1e+09]", argv[i]);
+            if (atd_cli_every("run", i + 1 < argc ? argv[++i] : NULL, &every) != 0) {
                 return ATD_EXIT_USAGE;
             }
         } else if (strcmp(argv[i], "--interval") == 0) {
-            /* The range that depends on the scenario (duration_s, the time resolution) is
-             * checked once it is loaded, by the rules of output_interval_s. */
-            if (atd_cli_number("--interval", i + 1 < argc ? argv[++i] : NULL, 0.0, 1e7,
-                               &interval_s) != 0) {
-                return ATD_EXIT_USAGE;
-            }
-            if (!(interval_s > 0.0)) {
-                atd_cli_line(stderr, "atdrive run: --interval %s: allowed (0, duration_s] s",
-                             argv[i]);
+            if (atd_cli_interval("run", i + 1 < argc ? argv[++i] : NULL, &interval_s) != 0) {
                 return ATD_EXIT_USAGE;
             }
         } else if (strcmp(argv[i], "--fixed-step") == 0) {
@@ -625,7 +612,7 @@ static int run_command(int argc, char **argv, int parse_only)
     st->path = path;
     st->name = sc->name;
     st->mat = mat;
-    st->every = (long)every;
+    st->every = every;
     st->vars = atd_scenario_outputs_of(sc, &st->ny);
     st->quiet = quiet;
     for (size_t k = 0; k < N_MODE_COLUMNS; k++) {

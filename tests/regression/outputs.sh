@@ -278,6 +278,17 @@ expect 0 "warning: .*fig11_engine_braking.cfg: the run writes at least 5001 rows
 expect 0 "warning: .* of 3 columns" "$cli" check "$r/s/keyed.cfg" --max-output-size 10k
 check "[ -z \"\$('$cli' check '$f11' 2>&1 >/dev/null)\" ]" "check warned below 1 GiB"
 expect 2 "--max-output-size '1X': expected a size" "$cli" check "$f11" --max-output-size 1X
+# The estimate of a run with run's output options: 5001 samples, one in 3 kept and the last
+# (1668 rows) of 2 columns, 83 KiB at most; a 0.5 s interval: 101 rows.
+expect 0 "at least 1668 rows \\(duration_s = 50 s / output_interval_s = 0.01 s, one sample row in 3, plus two rows per event\\) of 2 columns: up to 81.4 KiB as CSV" \
+    "$cli" check "$f11" --max-output-size 10k --columns time_s,engine_speed_rpm --every 3
+check "[ -z \"\$('$cli' check '$f11' --max-output-size 100k --columns time_s,engine_speed_rpm --every 3 2>&1 >/dev/null)\" ]" \
+    "check warned above the estimate of run --every 3 --columns (2 columns)"
+expect 0 "at least 101 rows \\(duration_s = 50 s / output_interval_s = 0.5 s," \
+    "$cli" check "$f11" --max-output-size 10k --interval 0.5
+expect 1 "--columns nope: unknown column 'nope'" "$cli" check "$f11" --columns nope
+expect 1 "--interval: output interval 1000000 s: out of range" "$cli" check "$f11" --interval 1e6
+expect 2 "--every 2.5: expected a whole number" "$cli" check "$f11" --every 2.5
 
 # ---- umask, UTF-8 for PLplot, ranges a double cannot span -------------------------------
 u=$work/umask
