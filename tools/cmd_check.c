@@ -100,7 +100,7 @@ static int warn_output_size(const char *file, double limit, const run_options *o
         return ATD_OK;
     }
     size_t ny = 0;
-    const atd_var *vars = atd_scenario_outputs(sc->kind, &ny);
+    const atd_var *vars = atd_scenario_outputs_of(sc, &ny);
     atd_columns sel;
     const char *columns = opt->columns != NULL ? opt->columns : sc->columns;
     char why[700];

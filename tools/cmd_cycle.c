@@ -23,6 +23,7 @@
 #include "atdrive/status.h"
 #include "cli.h"
 #include "cli_output.h"
+#include "cycle_summary.h"
 #include "writers/csv.h"
 #ifndef ATD_CLI_LIGHT
 #include "cycle_figures.h"
@@ -164,54 +165,40 @@ static int on_row(void *user, double t, const double *y, size_t ny, atd_row_kind
     return 0;
 }
 
-static const char *const span_cols[] = {
-    "distance_m", "fuel_kg", "fuel_L", "l_per_100km", "mpg_us", "km_per_L", "co2_g_km",
-    "time_outside_tolerance_s", "rmsse_kmh", "er_pct", "dr_pct", "eer_pct", "ascr_pct",
-    "iwr_pct"};
-#define N_SPAN_COLS (sizeof span_cols / sizeof span_cols[0])
-
-static void span_values(const atd_cycle_span *sp, double *v)
+/* The shared part of the forward summary. */
+static cycle_summary forward_summary(const atd_cycle *cy, const atd_cycle_result *r)
 {
-    const atd_trace_quality *q = &sp->quality;
-    double vals[N_SPAN_COLS] = {sp->distance_m, sp->fuel_kg,         sp->fuel_L,
-                                sp->l_per_100km, sp->mpg_us,         sp->km_per_L,
-                                sp->co2_g_km,   q->time_outside_s,   3.6 * q->rmsse_m_s,
-                                q->er_pct,      q->dr_pct,           q->eer_pct,
-                                q->ascr_pct,    q->iwr_pct};
-    memcpy(v, vals, sizeof vals);
+    return (cycle_summary){.cycle = cy->name, .n_spans = r->n_spans, .span = r->span,
+                           .n_gears = r->n_gears, .time_in_gear_s = r->time_in_gear_s,
+                           .time_locked_s = r->time_locked_s,
+                           .time_slipping_s = r->time_slipping_s,
+                           .time_fuel_cut_s = r->time_fuel_cut_s, .shifts = r->shifts,
+                           .lockups = r->lockups, .fuel_density_kg_L = r->fuel_density_kg_L};
+}
+
+/* The energy audit as named values: the engine's work, the terms, the residual (named
+ * `residual` in the JSON group, `energy_residual_J` in the CSV row). Returns the count. */
+static size_t audit_values(const atd_cycle_result *r, const char *residual_name,
+                           summary_value *v)
+{
+    size_t n = 0;
+    v[n++] = (summary_value){"engine_work_J", r->run.audit.input_J};
+    for (size_t i = 0; i < r->run.audit.n_terms; i++) {
+        v[n++] = (summary_value){r->run.audit.terms[i].name, r->run.audit.terms[i].value_J};
+    }
+    v[n++] = (summary_value){residual_name, r->run.audit.residual_J};
+    return n;
 }
 
 /* The summary as JSON into f. */
 static void write_json(FILE *f, const atd_cycle *cy, const atd_scenario *sc,
                        const atd_cycle_result *r)
 {
-    fprintf(f, "{\n  \"cycle\": \"%s\",\n  \"duration_s\": %.10g,\n", cy->name, sc->duration_s);
-    fprintf(f, "  \"fuel_density_kg_L\": %.10g,\n  \"fuel_carbon_fraction\": %.10g,\n",
-            r->fuel_density_kg_L, ATD_CYCLE_CARBON_FRACTION);
-    fprintf(f, "  \"spans\": [\n");
-    for (size_t k = 0; k < r->n_spans; k++) {
-        const atd_cycle_span *sp = &r->span[k];
-        double v[N_SPAN_COLS];
-        span_values(sp, v);
-        fprintf(f, "    {\"name\": \"%s\", \"start_s\": %.10g, \"end_s\": %.10g", sp->name,
-                sp->start_s, sp->end_s);
-        for (size_t i = 0; i < N_SPAN_COLS; i++) {
-            fprintf(f, ", \"%s\": %.10g", span_cols[i], v[i]);
-        }
-        fprintf(f, "}%s\n", k + 1 < r->n_spans ? "," : "");
-    }
-    fprintf(f, "  ],\n  \"time_in_gear_s\": {\"N\": %.10g", r->time_in_gear_s[0]);
-    for (int g = 1; g <= r->n_gears; g++) {
-        fprintf(f, ", \"%d\": %.10g", g, r->time_in_gear_s[g]);
-    }
-    fprintf(f, "},\n  \"time_locked_s\": %.10g,\n  \"time_slipping_s\": %.10g,\n",
-            r->time_locked_s, r->time_slipping_s);
-    fprintf(f, "  \"shifts\": %ld,\n  \"lockups\": %ld,\n", r->shifts, r->lockups);
-    fprintf(f, "  \"energy_audit_J\": {\"engine_work_J\": %.10g", r->run.audit.input_J);
-    for (size_t i = 0; i < r->run.audit.n_terms; i++) {
-        fprintf(f, ", \"%s\": %.10g", r->run.audit.terms[i].name, r->run.audit.terms[i].value_J);
-    }
-    fprintf(f, ", \"residual_J\": %.10g},\n", r->run.audit.residual_J);
+    cycle_summary s = forward_summary(cy, r);
+    const summary_value head[] = {{"duration_s", sc->duration_s}};
+    summary_json_open(f, &s, head, 1, NULL, 0);
+    summary_value audit[ATD_AUDIT_MAX_TERMS + 2];
+    summary_json_group(f, "energy_audit_J", audit, audit_values(r, "residual_J", audit), 0);
     fprintf(f, "  \"solver\": {\"steps\": %ld, \"state_events\": %ld, \"time_events\": %ld, "
                "\"rows\": %zu, \"wall_s\": %.6g}\n}\n",
             r->run.stats.steps, r->run.stats.state_events, r->run.stats.time_events, r->rows,
@@ -219,40 +206,12 @@ static void write_json(FILE *f, const atd_cycle *cy, const atd_scenario *sc,
 }
 
 /* The summary as a CSV header and one row into f: the whole cycle's values, then each
- * phase's prefixed by its name, then gears, lock-up, shifts and the audit. */
+ * phase's prefixed by its name, then gears, lock-up, fuel cut, shifts and the audit. */
 static void write_summary_csv(FILE *f, const atd_cycle *cy, const atd_cycle_result *r)
 {
-    fprintf(f, "cycle");
-    for (size_t k = 0; k < r->n_spans; k++) {
-        for (size_t i = 0; i < N_SPAN_COLS; i++) {
-            fprintf(f, ",%s%s%s", k ? r->span[k].name : "", k ? "_" : "", span_cols[i]);
-        }
-    }
-    fprintf(f, ",time_neutral_s");
-    for (int g = 1; g <= r->n_gears; g++) {
-        fprintf(f, ",time_gear%d_s", g);
-    }
-    fprintf(f, ",time_locked_s,time_slipping_s,shifts,lockups,engine_work_J");
-    for (size_t i = 0; i < r->run.audit.n_terms; i++) {
-        fprintf(f, ",%s", r->run.audit.terms[i].name);
-    }
-    fprintf(f, ",energy_residual_J\n%s", cy->name);
-    for (size_t k = 0; k < r->n_spans; k++) {
-        double v[N_SPAN_COLS];
-        span_values(&r->span[k], v);
-        for (size_t i = 0; i < N_SPAN_COLS; i++) {
-            fprintf(f, ",%.10g", v[i]);
-        }
-    }
-    for (int g = 0; g <= r->n_gears; g++) {
-        fprintf(f, ",%.10g", r->time_in_gear_s[g]);
-    }
-    fprintf(f, ",%.10g,%.10g,%ld,%ld,%.10g", r->time_locked_s, r->time_slipping_s, r->shifts,
-            r->lockups, r->run.audit.input_J);
-    for (size_t i = 0; i < r->run.audit.n_terms; i++) {
-        fprintf(f, ",%.10g", r->run.audit.terms[i].value_J);
-    }
-    fprintf(f, ",%.10g\n", r->run.audit.residual_J);
+    cycle_summary s = forward_summary(cy, r);
+    summary_value audit[ATD_AUDIT_MAX_TERMS + 2];
+    summary_csv(f, &s, audit, audit_values(r, "energy_residual_J", audit));
 }
 
 static void print_summary(const atd_cycle *cy, const atd_scenario *sc,
@@ -284,8 +243,9 @@ static void print_summary(const atd_cycle *cy, const atd_scenario *sc,
     for (int g = 1; g <= r->n_gears; g++) {
         printf(", %d: %.1f s", g, r->time_in_gear_s[g]);
     }
-    printf("; lock-up locked %.1f s, slipping %.1f s; %ld shifts, %ld lock-ups\n",
-           r->time_locked_s, r->time_slipping_s, r->shifts, r->lockups);
+    printf("; lock-up locked %.1f s, slipping %.1f s; %ld shifts, %ld lock-ups; fuel cut "
+           "%.1f s\n", r->time_locked_s, r->time_slipping_s, r->shifts, r->lockups,
+           r->time_fuel_cut_s);
     printf("  energy audit: engine work %.6g J", r->run.audit.input_J);
     for (size_t i = 0; i < r->run.audit.n_terms; i++) {
         printf(", %s %.6g", r->run.audit.terms[i].name, r->run.audit.terms[i].value_J);
@@ -447,92 +407,52 @@ static atd_scenario *build_scenario(atd_ctx *ctx, const cycle_args *a, const atd
 
 /* ---- the backward mode ------------------------------------------------------------------ */
 
-static const char *const bw_energy_names[] = {
-    "wheel_J", "kinetic_J", "rolling_J", "aero_J", "potential_J", "engine_J",
-    "gearbox_loss_J", "converter_loss_J", "brake_J", "shaft_kinetic_J", "residual_J"};
-#define N_BW_ENERGY (sizeof bw_energy_names / sizeof bw_energy_names[0])
-
-static void bw_energy_values(const atd_backward_energy *e, double *v)
+/* The backward mode's energies as named values (atd_backward_energy). */
+static void bw_energy_values(const atd_backward_energy *e, summary_value *v)
 {
-    double vals[N_BW_ENERGY] = {e->wheel_J,   e->kinetic_J,  e->rolling_J,   e->aero_J,
-                                e->potential_J, e->engine_J, e->gearbox_J,   e->converter_J,
-                                e->brake_J,   e->shaft_kinetic_J, e->residual_J};
+    const summary_value vals[] = {
+        {"wheel_J", e->wheel_J},         {"kinetic_J", e->kinetic_J},
+        {"rolling_J", e->rolling_J},     {"aero_J", e->aero_J},
+        {"potential_J", e->potential_J}, {"engine_J", e->engine_J},
+        {"gearbox_loss_J", e->gearbox_J}, {"converter_loss_J", e->converter_J},
+        {"brake_J", e->brake_J},         {"shaft_kinetic_J", e->shaft_kinetic_J},
+        {"residual_J", e->residual_J}};
     memcpy(v, vals, sizeof vals);
+}
+#define N_BW_ENERGY 11
+
+static cycle_summary bw_summary(const atd_cycle *cy, const atd_backward_result *r)
+{
+    return (cycle_summary){.cycle = cy->name, .mode = "backward", .n_spans = r->n_spans,
+                           .span = r->span, .n_gears = r->n_gears,
+                           .time_in_gear_s = r->time_in_gear_s,
+                           .time_locked_s = r->time_locked_s,
+                           .time_slipping_s = r->time_slipping_s,
+                           .time_fuel_cut_s = r->time_fuel_cut_s, .shifts = r->shifts,
+                           .lockups = r->lockups, .fuel_density_kg_L = r->fuel_density_kg_L};
 }
 
 static void bw_write_json(FILE *f, const atd_cycle *cy, const atd_backward_result *r,
                           double step_s, double wall_s)
 {
-    fprintf(f, "{\n  \"cycle\": \"%s\",\n  \"mode\": \"backward\",\n  \"step_s\": %.10g,\n",
-            cy->name, step_s);
-    fprintf(f, "  \"fuel_density_kg_L\": %.10g,\n  \"fuel_carbon_fraction\": %.10g,\n",
-            r->fuel_density_kg_L, ATD_CYCLE_CARBON_FRACTION);
-    fprintf(f, "  \"spans\": [\n");
-    for (size_t k = 0; k < r->n_spans; k++) {
-        const atd_cycle_span *sp = &r->span[k];
-        double v[N_SPAN_COLS];
-        span_values(sp, v);
-        fprintf(f, "    {\"name\": \"%s\", \"start_s\": %.10g, \"end_s\": %.10g", sp->name,
-                sp->start_s, sp->end_s);
-        for (size_t i = 0; i < N_SPAN_COLS; i++) {
-            fprintf(f, ", \"%s\": %.10g", span_cols[i], v[i]);
-        }
-        fprintf(f, "}%s\n", k + 1 < r->n_spans ? "," : "");
-    }
-    fprintf(f, "  ],\n  \"time_in_gear_s\": {\"N\": %.10g", r->time_in_gear_s[0]);
-    for (int g = 1; g <= r->n_gears; g++) {
-        fprintf(f, ", \"%d\": %.10g", g, r->time_in_gear_s[g]);
-    }
-    fprintf(f, "},\n  \"time_locked_s\": %.10g,\n  \"time_slipping_s\": %.10g,\n",
-            r->time_locked_s, r->time_slipping_s);
-    fprintf(f, "  \"time_fuel_cut_s\": %.10g,\n  \"time_full_load_s\": %.10g,\n",
-            r->time_fuel_cut_s, r->time_full_load_s);
-    fprintf(f, "  \"shifts\": %ld,\n  \"lockups\": %ld,\n  \"energy_J\": {", r->shifts,
-            r->lockups);
-    double e[N_BW_ENERGY];
+    cycle_summary s = bw_summary(cy, r);
+    const summary_value head[] = {{"step_s", step_s}};
+    const summary_value extra[] = {{"time_full_load_s", r->time_full_load_s}};
+    summary_json_open(f, &s, head, 1, extra, 1);
+    summary_value e[N_BW_ENERGY];
     bw_energy_values(&r->energy, e);
-    for (size_t i = 0; i < N_BW_ENERGY; i++) {
-        fprintf(f, "%s\"%s\": %.10g", i ? ", " : "", bw_energy_names[i], e[i]);
-    }
-    fprintf(f, "},\n  \"steps\": %zu,\n  \"wall_s\": %.6g\n}\n", r->steps, wall_s);
+    summary_json_group(f, "energy_J", e, N_BW_ENERGY, 0);
+    fprintf(f, "  \"steps\": %zu,\n  \"wall_s\": %.6g\n}\n", r->steps, wall_s);
 }
 
+/* The CSV row: the shared columns, time_full_load_s, the energies. */
 static void bw_write_summary_csv(FILE *f, const atd_cycle *cy, const atd_backward_result *r)
 {
-    fprintf(f, "cycle");
-    for (size_t k = 0; k < r->n_spans; k++) {
-        for (size_t i = 0; i < N_SPAN_COLS; i++) {
-            fprintf(f, ",%s%s%s", k ? r->span[k].name : "", k ? "_" : "", span_cols[i]);
-        }
-    }
-    fprintf(f, ",time_neutral_s");
-    for (int g = 1; g <= r->n_gears; g++) {
-        fprintf(f, ",time_gear%d_s", g);
-    }
-    fprintf(f, ",time_locked_s,time_slipping_s,time_fuel_cut_s,time_full_load_s,shifts,"
-               "lockups");
-    for (size_t i = 0; i < N_BW_ENERGY; i++) {
-        fprintf(f, ",%s", bw_energy_names[i]);
-    }
-    fprintf(f, "\n%s", cy->name);
-    for (size_t k = 0; k < r->n_spans; k++) {
-        double v[N_SPAN_COLS];
-        span_values(&r->span[k], v);
-        for (size_t i = 0; i < N_SPAN_COLS; i++) {
-            fprintf(f, ",%.10g", v[i]);
-        }
-    }
-    for (int g = 0; g <= r->n_gears; g++) {
-        fprintf(f, ",%.10g", r->time_in_gear_s[g]);
-    }
-    fprintf(f, ",%.10g,%.10g,%.10g,%.10g,%ld,%ld", r->time_locked_s, r->time_slipping_s,
-            r->time_fuel_cut_s, r->time_full_load_s, r->shifts, r->lockups);
-    double e[N_BW_ENERGY];
-    bw_energy_values(&r->energy, e);
-    for (size_t i = 0; i < N_BW_ENERGY; i++) {
-        fprintf(f, ",%.10g", e[i]);
-    }
-    fprintf(f, "\n");
+    cycle_summary s = bw_summary(cy, r);
+    summary_value extra[1 + N_BW_ENERGY];
+    extra[0] = (summary_value){"time_full_load_s", r->time_full_load_s};
+    bw_energy_values(&r->energy, extra + 1);
+    summary_csv(f, &s, extra, 1 + N_BW_ENERGY);
 }
 
 static int bw_row(void *user, const atd_backward_row *w)
@@ -824,18 +744,29 @@ static int run_epa(const cycle_args *a)
     char path[PATH_LEN];
     snprintf(path, sizeof path, "%s/epa_combined%s_summary.json", a->outdir,
              a->backward ? "_backward" : "");
-    char text[1024];
-    int n = snprintf(text, sizeof text,
-                     "{\n  \"ftp75_hot_l_per_100km\": %.10g,\n  \"udds_l_per_100km\": %.10g,\n"
-                     "  \"hwfet_l_per_100km\": %.10g,\n  \"combined_l_per_100km\": %.10g,\n"
-                     "  \"combined_mpg_us\": %.10g,\n  \"combined_km_per_L\": %.10g,\n"
-                     "  \"combined_co2_g_km\": %.10g,\n  \"city_share\": 0.55\n}\n",
-                     city.l_per_100km, city.l_per_100km, hwy.l_per_100km, l100, mpg,
-                     100.0 / l100, co2);
+    const summary_value keys[] = {
+        {"ftp75_hot_l_per_100km", city.l_per_100km}, {"udds_l_per_100km", city.l_per_100km},
+        {"hwfet_l_per_100km", hwy.l_per_100km},      {"combined_l_per_100km", l100},
+        {"combined_mpg_us", mpg},                    {"combined_km_per_L", 100.0 / l100},
+        {"combined_co2_g_km", co2},                  {"city_share", 0.55}};
+    char *text = NULL;
+    size_t n = 0;
+    FILE *mem = open_memstream(&text, &n);
+    if (mem != NULL) {
+        fputs("{\n", mem);
+        for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++) {
+            fprintf(mem, "%s  \"%s\": ", i ? ",\n" : "", keys[i].name);
+            summary_json_number(mem, keys[i].value);
+        }
+        fputs("\n}\n", mem);
+    }
+    int written = mem != NULL && !ferror(mem);
+    if (mem != NULL && fclose(mem) != 0) {
+        written = 0;
+    }
     atd_ctx *ctx = atd_ctx_create();
-    int rc = ctx != NULL && n > 0 && (size_t)n < sizeof text
-                 ? atd_out_write(ctx, path, text, (size_t)n)
-                 : ATD_ERR_NOMEM;
+    int rc = ctx != NULL && written ? atd_out_write(ctx, path, text, n) : ATD_ERR_NOMEM;
+    free(text);
     if (rc != ATD_OK) {
         atd_cli_report(ctx);
         atd_ctx_destroy(ctx);

@@ -16,8 +16,8 @@
 # studies.csv: one row a run, columns
 #   study, variant, cycle, l_per_100km, diff_pct (to the study's reference: the paper's car,
 #   lock-up from gear 3 and fuel cut), fuel_kg, fluid_loss_J, slip_loss_J, brake_work_J,
-#   road_loss_J, engine_work_J, time_locked_s, time_fuel_cut_s (from the time series: the
-#   time with the deceleration fuel cut on), time_outside_tolerance_s, rmsse_kmh.
+#   road_loss_J, engine_work_J, time_locked_s, time_fuel_cut_s (the time with the deceleration
+#   fuel cut on), time_outside_tolerance_s, rmsse_kmh.
 set -eu
 
 quick=0
@@ -63,17 +63,6 @@ field() {
                   print $col }' "$1"
 }
 
-# cut_time FILE: the time with fuel_cut = 1 (deceleration fuel cut) in a time series, each
-# row's value held to the next row.
-cut_time() {
-    awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) { if ($i == "t_s" || $i == "time_s") tc = i;
-                                                    if ($i == "fuel_cut") fc = i }
-                       if (!tc || !fc) { print "missing t_s or fuel_cut" > "/dev/stderr"; exit 1 }
-                       next }
-        { if (n && prev_cut == 1) s += $tc - prev_t; prev_t = $tc; prev_cut = $fc; n++ }
-        END { printf "%.1f\n", s }' "$1"
-}
-
 csv="$out/studies.csv"
 tmp="$csv.tmp"
 echo "study,variant,cycle,l_per_100km,diff_pct,fuel_kg,fluid_loss_J,slip_loss_J,brake_work_J,road_loss_J,engine_work_J,time_locked_s,time_fuel_cut_s,time_outside_tolerance_s,rmsse_kmh" >"$tmp"
@@ -92,7 +81,7 @@ row() {
         line="$line,$(printf '%.6g' "$(field "$sum" $k)")"
     done
     line="$line,$(printf '%.1f' "$(field "$sum" time_locked_s)")"
-    line="$line,$(cut_time "$out/$v/$c.csv")"
+    line="$line,$(printf '%.1f' "$(field "$sum" time_fuel_cut_s)")"
     line="$line,$(printf '%.1f' "$(field "$sum" time_outside_tolerance_s)")"
     line="$line,$(printf '%.3f' "$(field "$sum" rmsse_kmh)")"
     echo "$line" >>"$tmp"

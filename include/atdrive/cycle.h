@@ -141,6 +141,7 @@ typedef struct atd_cycle_result {
     long lockups;                        /**< times the lock-up clutch locked */
     double fuel_density_kg_L;            /**< used for the volumes [kg/L] */
     size_t rows;                         /**< output rows of the run */
+    double time_fuel_cut_s;              /**< the engine's deceleration fuel cut on [s] */
 } atd_cycle_result;
 
 /** Runs scenario s (a driveline scenario to which c was applied, atd_cycle_apply) and

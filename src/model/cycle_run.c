@@ -2,7 +2,7 @@
  *
  * Fuel and distance of a span are the changes of the fuel_used_kg and distance_m states
  * between its ends (linear between rows: the span ends fall on output times). Times in gear
- * and in lock-up add up the row intervals with the mode of the row that begins each interval
+ * and in lock-up (and in the engine's fuel cut) add up the row intervals with the mode of the row that begins each interval
  * (the two rows of an event instant bound an interval of zero length). */
 #include <math.h>
 #include <stdlib.h>
@@ -12,7 +12,7 @@
 #include "atdrive/cycle.h"
 #include "atdrive/status.h"
 
-enum { C_T, C_V, C_FUEL, C_DIST, C_GEAR, C_LOCK, C_NCOL };
+enum { C_T, C_V, C_FUEL, C_DIST, C_GEAR, C_LOCK, C_CUT, C_NCOL };
 
 typedef struct collector {
     atd_row_fn row;
@@ -109,10 +109,15 @@ int atd_cycle_run(atd_ctx *ctx, const atd_cycle *cy, const atd_scenario *s, atd_
     size_t ny = 0;
     const atd_var *vars = atd_scenario_outputs_of(s, &ny);
     static const char *const names[C_NCOL] = {"time_s", "vehicle_speed_m_s", "fuel_used_kg",
-                                              "distance_m", "gear", "lockup_state"};
+                                              "distance_m", "gear", "lockup_state",
+                                              "fuel_cut"};
     collector c = {.row = row, .user = user};
     for (int k = 0; k < C_NCOL; k++) {
         c.col[k] = atd_var_find(vars, ny, names[k]);
+        if (k != C_T && c.col[k] < 0) {
+            return atd_ctx_error(ctx, ATD_ERR_INVALID, "atd_cycle_run: the model has no "
+                                 "output '%s'", names[k]);
+        }
     }
     int rc = atd_run_scenario(ctx, s, collect, &c, &out->run);
     if (rc == ATD_OK && c.failed) {
@@ -127,7 +132,7 @@ int atd_cycle_run(atd_ctx *ctx, const atd_cycle *cy, const atd_scenario *s, atd_
     out->n_gears = s->gearbox.n_gears;
     out->fuel_density_kg_L = s->engine.fuel_density_kg_L;
     if (rc == ATD_OK) {
-        const double *t = c.x[C_T], *g = c.x[C_GEAR], *l = c.x[C_LOCK];
+        const double *t = c.x[C_T], *g = c.x[C_GEAR], *l = c.x[C_LOCK], *cut = c.x[C_CUT];
         for (size_t i = 0; i + 1 < c.n; i++) {
             double dt = t[i + 1] - t[i];
             int gi = (int)g[i];
@@ -136,6 +141,7 @@ int atd_cycle_run(atd_ctx *ctx, const atd_cycle *cy, const atd_scenario *s, atd_
             }
             out->time_locked_s += l[i] == 2.0 ? dt : 0.0;
             out->time_slipping_s += l[i] == 1.0 ? dt : 0.0;
+            out->time_fuel_cut_s += cut[i] != 0.0 ? dt : 0.0;
             out->shifts += g[i] > 0.0 && g[i + 1] > 0.0 && g[i + 1] != g[i];
             out->lockups += l[i] != 2.0 && l[i + 1] == 2.0;
         }

@@ -97,6 +97,14 @@ j="$work/epa/epa_combined_summary.json"
 check "awk -F': ' '/udds_l/ { u = \$2 + 0 } /hwfet_l/ { h = \$2 + 0 } /combined_l_per/ { c = \$2 + 0 } /combined_mpg/ { m = \$2 + 0 } END { d = c - (0.55 * u + 0.45 * h); e = m - 1 / (0.55 / (235.2145833 / u) + 0.45 / (235.2145833 / h)); exit !(u > 0 && h > 0 && d * d < 1e-18 && e * e < 1e-10) }' '$j'" \
     "the EPA combination is not 55/45 by distance"
 check "[ -s '$work/epa/udds_summary.json' ] && [ -s '$work/epa/hwfet_summary.json' ]" "epa wrote no cycle summaries"
+# The time in the fuel cut is the time series' (each row's state held to the next row), and
+# UDDS has some; the JSON and the CSV summary give the same number, the same text.
+u="$work/epa/udds"
+cut=$(awk -F, -v c="$(col "$u.csv" fuel_cut)" 'NR > 2 && pc == 1 { s += $1 - pt } NR > 1 { pt = $1; pc = $c } END { printf "%.9f", s }' "$u.csv")
+scut=$(awk -F, -v c="$(col "${u}_summary.csv" time_fuel_cut_s)" 'NR == 2 { print $c }' "${u}_summary.csv")
+check "awk -v a='$cut' -v b='$scut' 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(a > 10 && d <= 1e-6) }'" \
+    "UDDS summary time_fuel_cut_s $scut is not the time series' $cut s (or none)"
+check "grep -q '\"time_fuel_cut_s\": $scut,' '${u}_summary.json'" "JSON and CSV summaries differ in time_fuel_cut_s"
 
 # A driveline scenario that drives a cycle: driveline.cycle, relative to the scenario file;
 # without duration_s the whole cycle; the driver's columns may be chosen.
