@@ -174,51 +174,99 @@ static int profile_value(const atd_cfg *l, const config_setting_t *e, const atd_
     return rc;
 }
 
-/* A group { time_s = [...]; <value key> = [...]; } into out (replaced on success only). The
- * number of points and the order of the times are rules of atd_scenario_validate. */
-int atd_sf_read_profile(const atd_cfg *l, const config_setting_t *g, const atd_profile_spec *ps,
-                        atd_profile *out)
+/* The one key of g among keys[0..n-1]: its index in *which and the setting; none or two of
+ * them: the message (what: "breakpoint times [s]"). */
+static const config_setting_t *one_of(const atd_cfg *l, const config_setting_t *g,
+                                      const atd_param_desc *keys, size_t n, const char *what,
+                                      size_t *which, int *rc)
 {
-    const char *value_key = ps->value.key;
+    const config_setting_t *found = NULL;
+    for (size_t k = 0; k < n; k++) {
+        const config_setting_t *m = atd_cfg_member(g, keys[k].key);
+        if (m != NULL && found != NULL) {
+            *rc = atd_cfg_fail(l, m, ATD_ERR_INVALID, "%s: give one of %s and %s, not both",
+                               atd_cfg_key_path(m).s, keys[*which].key, keys[k].key);
+            return NULL;
+        }
+        if (m != NULL) {
+            found = m;
+            *which = k;
+        }
+    }
+    if (found == NULL) {
+        char list[160] = "";
+        for (size_t k = 0; k < n; k++) {
+            size_t used = strlen(list);
+            snprintf(list + used, sizeof list - used, "%s%s", k ? " or " : "", keys[k].key);
+        }
+        *rc = atd_cfg_missing(l, g, list, what);
+    }
+    return found;
+}
+
+int atd_sf_read_profile_of(const atd_cfg *l, const config_setting_t *g,
+                           const atd_profile_spec *ps, const atd_sf_profile_keys *keys,
+                           atd_profile *out, size_t *which_x, size_t *which_y)
+{
+    const atd_param_desc *xs = keys != NULL ? keys->x : atd_profile_time_desc();
+    size_t nx = keys != NULL ? keys->n_x : 1;
+    const atd_param_desc *ys = keys != NULL ? keys->y : &ps->value;
+    size_t ny = keys != NULL ? keys->n_y : 1;
     char shape[128];
-    snprintf(shape, sizeof shape, "{ time_s = [ ... ]; %s = [ ... ]; }", value_key);
-    const char *const keys[] = {"time_s", value_key};
-    int rc = atd_cfg_open_group(l, g, shape, keys, 2);
+    snprintf(shape, sizeof shape, "{ %s = [ ... ]; %s = [ ... ]; }", xs[0].key, ys[0].key);
+    const char *names[2 * ATD_SF_PROFILE_KEYS_MAX];
+    size_t n = 0;
+    for (size_t k = 0; k < nx && n < 2 * ATD_SF_PROFILE_KEYS_MAX; k++) {
+        names[n++] = xs[k].key;
+    }
+    for (size_t k = 0; k < ny && n < 2 * ATD_SF_PROFILE_KEYS_MAX; k++) {
+        names[n++] = ys[k].key;
+    }
+    int rc = atd_cfg_open_group(l, g, shape, names, n);
     if (rc != ATD_OK) {
         return rc;
     }
-    const config_setting_t *ts = atd_cfg_member(g, "time_s");
-    const config_setting_t *vs = atd_cfg_member(g, value_key);
-    if (ts == NULL) {
-        return atd_cfg_missing(l, g, "time_s", "breakpoint times [s], an array");
-    }
-    if (vs == NULL) {
-        return atd_cfg_missing(l, g, value_key, "values at the breakpoint times, an array");
-    }
-    if ((rc = atd_cfg_expect_array(l, ts, "times in s")) != ATD_OK ||
-        (rc = atd_cfg_expect_array(l, vs, ps->choices ? ps->choice_text : "numbers")) != ATD_OK) {
+    size_t ix = 0, iy = 0;
+    const char *x_what = keys != NULL ? "breakpoints, an array" : "breakpoint times [s], an array";
+    const char *y_what = keys != NULL ? "values at the breakpoints, an array"
+                                      : "values at the breakpoint times, an array";
+    const config_setting_t *ts = one_of(l, g, xs, nx, x_what, &ix, &rc);
+    const config_setting_t *vs = ts != NULL ? one_of(l, g, ys, ny, y_what, &iy, &rc) : NULL;
+    if (ts == NULL || vs == NULL) {
         return rc;
     }
-    int n = config_setting_length(ts);
-    if (config_setting_length(vs) != n) {
+    char xwhat[64];
+    snprintf(xwhat, sizeof xwhat, keys != NULL ? "numbers in %s" : "times in %s", xs[ix].unit);
+    int choices = keys == NULL && ps->choices != NULL;
+    if ((rc = atd_cfg_expect_array(l, ts, xwhat)) != ATD_OK ||
+        (rc = atd_cfg_expect_array(l, vs, choices ? ps->choice_text : "numbers")) != ATD_OK) {
+        return rc;
+    }
+    int len = config_setting_length(ts);
+    if (config_setting_length(vs) != len) {
         return atd_cfg_fail(l, vs, ATD_ERR_RANGE,
                             "%s has %d elements but %s has %d; they must have the same length",
                             atd_cfg_key_path(vs).s, config_setting_length(vs),
-                            atd_cfg_key_path(ts).s, n);
+                            atd_cfg_key_path(ts).s, len);
     }
-    size_t cap = n > 0 ? (size_t)n : 1u;
-    atd_profile p = {(size_t)n, malloc(cap * sizeof(double)), malloc(cap * sizeof(double))};
+    size_t cap = len > 0 ? (size_t)len : 1u;
+    atd_profile p = {(size_t)len, malloc(cap * sizeof(double)), malloc(cap * sizeof(double))};
     if (p.t_s == NULL || p.value == NULL) {
         atd_profile_free(&p);
         return atd_ctx_error(l->ctx, ATD_ERR_NOMEM, "out of memory reading %s",
                              atd_cfg_key_path(g).s);
     }
-    for (int i = 0; i < n && rc == ATD_OK; i++) {
-        rc = atd_cfg_read_real(l, config_setting_get_elem(ts, (unsigned)i), atd_profile_time_desc(),
-                               &p.t_s[i]);
+    for (int i = 0; i < len && rc == ATD_OK; i++) {
+        rc = atd_cfg_read_real(l, config_setting_get_elem(ts, (unsigned)i), &xs[ix], &p.t_s[i]);
+        p.t_s[i] *= xs[ix].scale;
     }
-    for (int i = 0; i < n && rc == ATD_OK; i++) {
-        rc = profile_value(l, config_setting_get_elem(vs, (unsigned)i), ps, &p.value[i]);
+    for (int i = 0; i < len && rc == ATD_OK; i++) {
+        const config_setting_t *e = config_setting_get_elem(vs, (unsigned)i);
+        if (keys == NULL) {
+            rc = profile_value(l, e, ps, &p.value[i]);
+        } else if ((rc = atd_cfg_read_real(l, e, &ys[iy], &p.value[i])) == ATD_OK) {
+            p.value[i] *= ys[iy].scale;
+        }
     }
     if (rc != ATD_OK) {
         atd_profile_free(&p);
@@ -226,7 +274,21 @@ int atd_sf_read_profile(const atd_cfg *l, const config_setting_t *g, const atd_p
     }
     atd_profile_free(out);
     *out = p;
+    if (which_x != NULL) {
+        *which_x = ix;
+    }
+    if (which_y != NULL) {
+        *which_y = iy;
+    }
     return ATD_OK;
+}
+
+/* A group { time_s = [...]; <value key> = [...]; } into out (replaced on success only). The
+ * number of points and the order of the times are rules of atd_scenario_validate. */
+int atd_sf_read_profile(const atd_cfg *l, const config_setting_t *g, const atd_profile_spec *ps,
+                        atd_profile *out)
+{
+    return atd_sf_read_profile_of(l, g, ps, NULL, out, NULL, NULL);
 }
 
 static int set_constant(const atd_cfg *l, atd_profile *out, double v)

@@ -182,10 +182,51 @@ static int read_cycle(const atd_cfg *l, const config_setting_t *g, const config_
     return rc;
 }
 
+/* driveline.grade = { time_s | distance_m | distance_km = [...]; grade | grade_percent |
+ * grade_deg = [...]; }: the road grade over time or over the distance driven, as rise over
+ * run, in percent or as the road's angle (docs/file-formats.md section 4). With a cycle whose
+ * file gives a grade, refused: one source of the grade. */
+static int read_grade(const atd_cfg *l, const config_setting_t *g, atd_scenario *s,
+                      int cycle_has_grade)
+{
+    static const atd_param_desc x[] = {
+        {.key = "time_s", .kind = ATD_PARAM_REAL, .scale = 1.0, .min = -ATD_SCENARIO_TIME_MAX_S,
+         .max = ATD_SCENARIO_TIME_MAX_S, .unit = "s"},
+        {.key = "distance_m", .kind = ATD_PARAM_REAL, .scale = 1.0, .min = 0.0, .max = 1e7,
+         .unit = "m"},
+        {.key = "distance_km", .kind = ATD_PARAM_REAL, .scale = 1000.0, .min = 0.0, .max = 1e4,
+         .unit = "km"}};
+    /* atan(0.3) = 16.699 deg: the bounds of the three forms are one grade. */
+    static const atd_param_desc y[] = {
+        {.key = "grade", .kind = ATD_PARAM_REAL, .scale = 1.0, .min = -ATD_CYCLE_MAX_GRADE,
+         .max = ATD_CYCLE_MAX_GRADE, .unit = "-"},
+        {.key = "grade_percent", .kind = ATD_PARAM_REAL, .scale = 0.01,
+         .min = -100.0 * ATD_CYCLE_MAX_GRADE, .max = 100.0 * ATD_CYCLE_MAX_GRADE, .unit = "%"},
+        {.key = "grade_deg", .kind = ATD_PARAM_REAL, .scale = ATD_DEG, .min = -16.69,
+         .max = 16.69, .unit = "deg"}};
+    if (cycle_has_grade) {
+        return atd_cfg_fail(l, g, ATD_ERR_INVALID, "%s: the cycle file of driveline.cycle "
+                            "gives the grade already; remove one of them",
+                            atd_cfg_key_path(g).s);
+    }
+    const atd_sf_profile_keys keys = {x, 3, y, 3};
+    atd_driveline_def *d = &s->driveline;
+    size_t ix = 0, iy = 0;
+    int rc = atd_sf_read_profile_of(l, g, atd_profile_spec_of(ATD_PROF_GRADE), &keys, &d->grade,
+                                    &ix, &iy);
+    if (rc == ATD_OK) {
+        d->grade_over_distance = ix > 0;
+        for (size_t i = 0; iy == 2 && i < d->grade.n; i++) {
+            d->grade.value[i] = tan(d->grade.value[i]);
+        }
+    }
+    return rc;
+}
+
 int atd_sf_read_driveline(const atd_cfg *l, const config_setting_t *g, atd_scenario *s)
 {
     static const char *const grammar[] = {"start", "throttle", "throttle_deg", "brake",
-                                          "brake_Nm", "selector", "cycle"};
+                                          "brake_Nm", "selector", "cycle", "grade"};
     static const char *const starts[] = {"idle_drive", "rolling_neutral"};
     static const char *const rolling[] = {"initial_speed_kmh"};
     const atd_param_table *t = atd_scenario_driveline_table();
@@ -209,6 +250,9 @@ int atd_sf_read_driveline(const atd_cfg *l, const config_setting_t *g, atd_scena
     }
     if (rc == ATD_OK && (m = atd_cfg_member(g, "cycle")) != NULL) {
         rc = read_cycle(l, g, m, s);
+    }
+    if (rc == ATD_OK && (m = atd_cfg_member(g, "grade")) != NULL) {
+        rc = read_grade(l, m, s, atd_cfg_member(g, "cycle") != NULL && d->grade.n > 0);
     }
     if (rc == ATD_OK) {
         rc = atd_sf_read_input(l, g, atd_profile_spec_of(ATD_PROF_THROTTLE), &d->throttle_deg);

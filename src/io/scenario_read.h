@@ -20,6 +20,21 @@ const char *atd_sf_range_of(const atd_param_table *t, const char *key, char *buf
 /* A group { time_s = [...]; <value key> = [...]; } into out (replaced on success only). */
 int atd_sf_read_profile(const atd_cfg *l, const config_setting_t *g, const atd_profile_spec *ps,
                         atd_profile *out);
+/* A profile group whose breakpoints or values may be given under one of several keys (each
+ * with its unit: a grade over time_s or distance_m, in grade, grade_percent or grade_deg):
+ * { <one of x> = [...]; <one of y> = [...]; }, each value times its key's scale. */
+#define ATD_SF_PROFILE_KEYS_MAX ((size_t)4)
+typedef struct atd_sf_profile_keys {
+    const atd_param_desc *x; /* the breakpoint keys */
+    size_t n_x;
+    const atd_param_desc *y; /* the value keys */
+    size_t n_y;
+} atd_sf_profile_keys;
+/* keys NULL: time_s and ps's value key (or its choices), as atd_sf_read_profile. *which_x and
+ * *which_y (may be NULL) get the keys used. */
+int atd_sf_read_profile_of(const atd_cfg *l, const config_setting_t *g,
+                           const atd_profile_spec *ps, const atd_sf_profile_keys *keys,
+                           atd_profile *out, size_t *which_x, size_t *which_y);
 /* The profile group of ps in block, or its constant form; neither: out unchanged. */
 int atd_sf_read_input(const atd_cfg *l, const config_setting_t *block, const atd_profile_spec *ps,
                       atd_profile *out);

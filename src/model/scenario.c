@@ -400,7 +400,9 @@ static int fail(const vctx *v, int status, const char *key, const char *alt, con
     place(v, key, alt, where, sizeof where, spelled, sizeof spelled);
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(msg, sizeof msg, fmt, ap);
+    /* clang-tidy 14's analyser loses the va_start on some paths through the callers' loops
+     * and reports the list as uninitialised; it is started the line above. */
+    vsnprintf(msg, sizeof msg, fmt, ap); /* NOLINT(clang-analyzer-valist.Uninitialized) */
     va_end(ap);
     return atd_ctx_error(v->ctx, status, "%s%s%s", where, spelled, msg);
 }
@@ -697,12 +699,10 @@ static int check_driveline(const vctx *v, const atd_scenario *s)
     if (rc == ATD_OK && d->speed_trace_m_s.n > 0) {
         rc = check_profile(v, s, ATD_PROF_SPEED_TRACE);
     }
-    if (rc == ATD_OK && d->grade.n > 0) {
-        rc = check_profile(v, s, ATD_PROF_GRADE);
-    }
     if (rc == ATD_OK && d->grade.n > 0 && d->grade_over_distance) {
         /* Over distance no breakpoint is a time event, so a step would be a jump of the
-         * gravity force that no solver locates. */
+         * gravity force that no solver locates. Checked before the rules of a profile's
+         * breakpoints, which would name them times. */
         for (size_t i = 0; i < d->grade.n && rc == ATD_OK; i++) {
             double x = d->grade.t_s[i];
             if (x < 0.0 || (i > 0 && !(x > d->grade.t_s[i - 1]))) {
@@ -714,6 +714,9 @@ static int check_driveline(const vctx *v, const atd_scenario *s)
                           x, i > 0 ? d->grade.t_s[i - 1] : 0.0);
             }
         }
+    }
+    if (rc == ATD_OK && d->grade.n > 0) {
+        rc = check_profile(v, s, ATD_PROF_GRADE);
     }
     for (size_t i = 0; i < d->selector.n && rc == ATD_OK; i++) {
         size_t k = 0;
