@@ -55,7 +55,7 @@ static void cycle_usage(FILE *f)
             "usage: atdrive cycle NAME|FILE [--vehicle FILE] [--params FILE] [--out DIR]\n"
             "                     [--interval S] [--fixed-step H] [--fixed-events located|grid]\n"
             "                     [--cycles DIR] [--backward [--step S]] [--figures]\n"
-            "                     [--quiet]\n\n"
+            "                     [--coast-neutral KMH] [--quiet]\n\n"
             "Drives a cycle with the driver model: NAME is one of the shipped cycles (udds,\n"
             "hwfet, us06, wltc (wltc_3b), nedc; epa: udds and hwfet and their 55/45\n"
             "combination into DIR/epa_combined_summary.json), found in --cycles DIR (default: the installed\n"
@@ -71,6 +71,9 @@ static void cycle_usage(FILE *f)
             "L/100 km, mpg, g CO2/km per phase, time in each gear and in lock-up, shifts, the\n"
             "energy audit and how the trace was followed (time outside the EPA band, SAE J2951).\n"
             "--fixed-step H and --fixed-events as for atdrive run.\n"
+            "--coast-neutral KMH: coasting in neutral instead of engine braking in gear: the\n"
+            "selector goes to N over every interval of the trace that decelerates from KMH\n"
+            "km/h or more, and back to D (forward only; docs/studies.md section 2).\n"
             "--backward: the quasi-static backward-facing mode instead (docs/cycle.md): the\n"
             "wheel torque from the trace, gear and lock-up from the same schedules, the\n"
             "converter and the engine at their steady states; no driver. Writes\n"
@@ -279,12 +282,13 @@ typedef struct cycle_args {
     const char *param_files[MAX_PARAM_FILES];
     int n_param_files, quiet, backward, figures;
     double interval_s, fixed_step_s, step_s;
+    double coast_kmh; /* --coast-neutral; < 0: off */
 } cycle_args;
 
 /* 0, or the exit status of a bad usage or --help (-1 - status). */
 static int parse_args(int argc, char **argv, cycle_args *a)
 {
-    *a = (cycle_args){.outdir = ".", .cycles_dir = NULL, .interval_s = 0.1};
+    *a = (cycle_args){.outdir = ".", .cycles_dir = NULL, .interval_s = 0.1, .coast_kmh = -1.0};
     for (int i = 1; i < argc; i++) {
         const char *arg = argv[i];
         const char *val = i + 1 < argc ? argv[i + 1] : NULL;
@@ -295,7 +299,8 @@ static int parse_args(int argc, char **argv, cycle_args *a)
         int takes = strcmp(arg, "--vehicle") == 0 || strcmp(arg, "--params") == 0 ||
                     strcmp(arg, "--out") == 0 || strcmp(arg, "--cycles") == 0 ||
                     strcmp(arg, "--interval") == 0 || strcmp(arg, "--fixed-step") == 0 ||
-                    strcmp(arg, "--fixed-events") == 0 || strcmp(arg, "--step") == 0;
+                    strcmp(arg, "--fixed-events") == 0 || strcmp(arg, "--step") == 0 ||
+                    strcmp(arg, "--coast-neutral") == 0;
         if (takes && val == NULL) {
             atd_cli_line(stderr, "atdrive cycle: %s needs a value", arg);
             return ATD_EXIT_USAGE;
@@ -327,6 +332,10 @@ static int parse_args(int argc, char **argv, cycle_args *a)
                              "grid", a->fixed_events);
                 return ATD_EXIT_USAGE;
             }
+        } else if (strcmp(arg, "--coast-neutral") == 0) {
+            if (atd_cli_number("--coast-neutral", argv[++i], 0.0, 360.0, &a->coast_kmh) != 0) {
+                return ATD_EXIT_USAGE;
+            }
         } else if (strcmp(arg, "--quiet") == 0) {
             a->quiet = 1;
         } else if (strcmp(arg, "--figures") == 0) {
@@ -354,6 +363,12 @@ static int parse_args(int argc, char **argv, cycle_args *a)
     if (a->figures && a->backward) {
         fprintf(stderr, "atdrive cycle: --figures draws the forward run with the backward run "
                         "beside it: leave out --backward\n");
+        return ATD_EXIT_USAGE;
+    }
+    if (a->coast_kmh >= 0.0 && a->backward) {
+        fprintf(stderr, "atdrive cycle: --coast-neutral is for the forward run, not "
+                        "--backward (the backward mode has no neutral: its gear comes from the "
+                        "shift schedule)\n");
         return ATD_EXIT_USAGE;
     }
     if (a->step_s > 0.0 && !a->backward) {
@@ -384,6 +399,9 @@ static atd_scenario *build_scenario(atd_ctx *ctx, const cycle_args *a, const atd
     }
     if (rc == ATD_OK) {
         rc = atd_cycle_apply(ctx, cy, sc);
+    }
+    if (rc == ATD_OK && a->coast_kmh >= 0.0) {
+        rc = atd_cycle_coast_selector(ctx, cy, sc, a->coast_kmh / 3.6, &sc->driveline.selector);
     }
     if (rc == ATD_OK) {
         snprintf(sc->name, sizeof sc->name, "%s", cy->name);

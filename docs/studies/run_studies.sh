@@ -1,8 +1,9 @@
 #!/bin/sh
 # The studies of docs/studies.md, from runs of the built atdrive:
 #   1. lock-up never / from gear 3 (the paper: gears 3 and 4) / from gear 2;
-#   2. engine braking with the deceleration fuel cut (the paper's car) against no fuel cut
-#      and against a cut from 1100 rpm;
+#   2. engine braking with the deceleration fuel cut (the paper's car) against no fuel cut,
+#      against a cut from 1100 rpm, and against coasting in neutral whenever the driver lifts
+#      off from 20 km/h (atdrive cycle --coast-neutral 20);
 #   3. the paper's car against a 500 kg heavier one and an SUV-like body.
 # Each on UDDS, HWFET and WLTC 3b (forward, the driver, CVODE at its default tolerances), the
 # paper's car with its own parameters and each variant with one parameter file of this folder
@@ -43,12 +44,14 @@ else
 fi
 mkdir -p "$out"
 
-# run VARIANT CYCLE [PARAMS_FILE]: the run's files in OUTDIR/VARIANT.
+# run VARIANT CYCLE [PARAMS_FILE | --OPTION VALUE]: the run's files in OUTDIR/VARIANT.
 run() {
     v=$1
     c=$2
     mkdir -p "$out/$v"
-    if [ $# -ge 3 ]; then
+    if [ $# -ge 4 ]; then
+        "$bin" cycle "$c" --cycles "$here/../../cycles" "$3" "$4" --out "$out/$v" --quiet >/dev/null
+    elif [ $# -ge 3 ]; then
         "$bin" cycle "$c" --cycles "$here/../../cycles" --params "$here/$3" --out "$out/$v" --quiet >/dev/null
     else
         "$bin" cycle "$c" --cycles "$here/../../cycles" --out "$out/$v" --quiet >/dev/null
@@ -93,6 +96,7 @@ for c in $cycles; do
     run lockup_gear2 "$c" lockup_gear2.cfg
     run no_fuel_cut "$c" no_fuel_cut.cfg
     run fuel_cut_1100 "$c" fuel_cut_1100.cfg
+    run neutral_coast "$c" --coast-neutral 20
     run heavier "$c" heavier.cfg
     run suv "$c" suv.cfg
     ref=$(field "$out/paper/${c}_summary.csv" l_per_100km)
@@ -102,6 +106,7 @@ for c in $cycles; do
     row fuel_cut paper "$c" "$ref"
     row fuel_cut no_fuel_cut "$c" "$ref"
     row fuel_cut fuel_cut_1100 "$c" "$ref"
+    row fuel_cut neutral_coast "$c" "$ref"
     row mass paper "$c" "$ref"
     row mass heavier "$c" "$ref"
     row mass suv "$c" "$ref"

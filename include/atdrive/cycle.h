@@ -72,6 +72,18 @@ ATD_API double atd_cycle_duration(const atd_cycle *c);
  *  brake. ATD_OK, or ATD_ERR_NOMEM / ATD_ERR_INVALID. */
 ATD_API int atd_cycle_apply(atd_ctx *ctx, const atd_cycle *c, atd_scenario *s);
 
+/** A coasting strategy as a selector profile: neutral ("N") over every interval of the trace
+ *  in which the driver lifts off, i.e. the trace needs a negative torque at the wheels (it
+ *  decelerates faster than the road load alone would slow the car: the wheel torque of the
+ *  backward mode, atdrive/backward.h, with s's vehicle and grade), from a trace speed of at
+ *  least min_speed_m_s; Drive ("D") elsewhere; each change a step at the trace's point. In
+ *  neutral the engine idles and the driver brakes as the trace needs, where in Drive the
+ *  engine brakes with the fuel cut. Replaces *out (freed first) on success. ATD_OK,
+ *  ATD_ERR_RANGE for a speed out of [0, 100] m/s, ATD_ERR_NOMEM, or the backward mode's
+ *  errors. */
+ATD_API int atd_cycle_coast_selector(atd_ctx *ctx, const atd_cycle *c, const atd_scenario *s,
+                                     double min_speed_m_s, atd_profile *out);
+
 /** How a run followed a trace over [t0_s, t1_s] (a phase or the whole cycle). */
 typedef struct atd_trace_quality {
     double duration_s;        /**< t1 - t0 [s] */

@@ -11,6 +11,8 @@ expect 0 'usage: atdrive cycle' "$cli" cycle --help
 expect 2 'missing cycle NAME or FILE' "$cli" cycle
 expect 2 'unexpected argument' "$cli" cycle udds --frobnicate
 expect 2 'needs --fixed-step' "$cli" cycle udds --fixed-events grid
+expect 2 'coast-neutral is for the forward run' "$cli" cycle udds --coast-neutral 20 --backward
+expect 2 'option --coast-neutral = -3 is out of range; allowed \[0, 360\]' "$cli" cycle udds --coast-neutral -3
 expect 1 "no cycle 'nosuch'" "$cli" cycle nosuch --cycles "$src/cycles"
 
 # bad FILE CONTENT STATUS PATTERN: the message, the status, and nothing written.

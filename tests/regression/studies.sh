@@ -11,8 +11,8 @@ expect 0 'studies.csv' sh "$src/docs/studies/run_studies.sh" --quick "$cli" "$wo
 csv="$work/out/studies.csv"
 check "[ -f '$csv' ] && [ ! -e '$csv.tmp' ]" "no table $csv"
 
-# Shape: the header and nine rows (3 lock-up, 3 fuel cut, 3 mass), 15 columns each, on HWFET.
-check "[ \"\$(wc -l < '$csv')\" -eq 10 ]" "studies.csv: not 10 lines"
+# Shape: the header and ten rows (3 lock-up, 4 fuel cut, 3 mass), 15 columns each, on HWFET.
+check "[ \"\$(wc -l < '$csv')\" -eq 11 ]" "studies.csv: not 11 lines"
 check "awk -F, 'NF != 15 { exit 1 }' '$csv'" "studies.csv: a line without 15 columns"
 check "head -1 '$csv' | grep -q '^study,variant,cycle,l_per_100km,diff_pct,fuel_kg,'" \
     "studies.csv: header"
@@ -48,6 +48,12 @@ check "gt \"\$(v fuel_cut no_fuel_cut fuel_kg)\" '$paper' && gt '$paper' \"\$(v 
 check "gt \"\$(v fuel_cut no_fuel_cut brake_work_J)\" \"\$(v fuel_cut paper brake_work_J)\"" \
     "no fuel cut: not more brake work"
 
+# Coasting in neutral: more fuel than engine braking with the cut (the engine idles where it
+# was cut), more brake work (the engine's drag is missing), time in N.
+check "gt \"\$(v fuel_cut neutral_coast fuel_kg)\" '$paper' && gt \"\$(v fuel_cut neutral_coast brake_work_J)\" \"\$(v fuel_cut paper brake_work_J)\"" \
+    "neutral coasting: not more fuel and more brake work than engine braking"
+check "gt \"\$(v fuel_cut paper time_fuel_cut_s)\" \"\$(v fuel_cut neutral_coast time_fuel_cut_s)\"" \
+    "neutral coasting: not less time in the fuel cut"
 # Mass: heavier costs fuel, the SUV body more; the road loss grows with both.
 check "gt \"\$(v mass suv fuel_kg)\" \"\$(v mass heavier fuel_kg)\" && gt \"\$(v mass heavier fuel_kg)\" '$paper'" \
     "mass: not ordered suv > heavier > paper"

@@ -4,7 +4,8 @@
  * is the sum of its rows; a run repeated is identical; the converter's steady torques scale with
  * the pump speed squared (what its table rests on); and on every shipped (hot) cycle its
  * fuel agrees with the forward run's within the stated tolerance, the difference lying
- * between zero and the forward driver's cycle-energy deficit (its energy rating). */
+ * between zero and the forward driver's cycle-energy deficit (its energy rating); and the
+ * coasting selector built on its wheel torque. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -214,6 +215,64 @@ static void test_grade_and_errors(atd_ctx *ctx)
     atd_cycle_destroy(c);
 }
 
+/* Coasting in neutral (atd_cycle_coast_selector): N exactly over the intervals in which the
+ * trace needs a negative wheel torque from the minimum speed on: a deceleration of 0.05 m/s²
+ * at 20 m/s is slower than the rolling resistance alone (0.118 m/s²) and stays in D; one of
+ * 2.25 m/s² goes to N; one of 1.17 m/s² below the minimum speed stays in D. The run follows
+ * the trace as well as in Drive (0.7 s outside the EPA band at the corners of this trace)
+ * and spends the N interval in neutral. */
+static void test_coast_selector(atd_ctx *ctx)
+{
+    static const double t[] = {0, 15, 40, 50, 70, 78, 90, 100, 103, 115};
+    static const double v[] = {0, 20, 20, 19.5, 19.5, 1.5, 1.5, 4.0, 0.5, 0.5};
+    size_t n = sizeof t / sizeof t[0];
+    atd_cycle *c = atd_cycle_create(ctx, "coast", n, 0);
+    ATD_CHECK(c != NULL);
+    if (c == NULL) {
+        return;
+    }
+    for (size_t i = 0; i < n; i++) {
+        c->t_s[i] = t[i];
+        c->v_m_s[i] = v[i];
+    }
+    atd_scenario *s = scenario(ctx, c);
+    atd_profile p = {0, NULL, NULL};
+    if (s != NULL) {
+        ATD_CHECK_STATUS(atd_cycle_coast_selector(ctx, c, s, 5.0, &p), ATD_OK);
+        /* D from 0; N over [70, 78] (19.5 to 1.5 m/s in 8 s, from a mean of 10.5 m/s); the
+         * stop at 100 s (4 to 0.5 m/s in 3 s) lies below 5 m/s: D. */
+        static const double pt[] = {0, 70, 70, 78, 78};
+        static const double pv[] = {ATD_SELECTOR_DRIVE, ATD_SELECTOR_DRIVE, ATD_SELECTOR_NEUTRAL,
+                                    ATD_SELECTOR_NEUTRAL, ATD_SELECTOR_DRIVE};
+        ATD_CHECK(p.n == 5);
+        for (size_t i = 0; i < 5 && i < p.n; i++) {
+            ATD_CHECK(p.t_s[i] == pt[i] && p.value[i] == pv[i]);
+        }
+        /* From 0 m/s the last stop goes to N too. */
+        ATD_CHECK_STATUS(atd_cycle_coast_selector(ctx, c, s, 0.0, &p), ATD_OK);
+        ATD_CHECK(p.n == 9 && p.t_s[5] == 100.0 && p.value[6] == ATD_SELECTOR_NEUTRAL &&
+                  p.t_s[7] == 103.0 && p.value[8] == ATD_SELECTOR_DRIVE);
+        /* The scenario with it is valid and runs (the driver brakes in N), and a bad speed
+         * gets its range. */
+        atd_profile_free(&s->driveline.selector);
+        ATD_CHECK_STATUS(atd_cycle_coast_selector(ctx, c, s, 5.0, &s->driveline.selector),
+                         ATD_OK);
+        ATD_CHECK_STATUS(atd_scenario_validate(ctx, s), ATD_OK);
+        atd_cycle_result *r = calloc(1, sizeof *r);
+        if (r != NULL) {
+            ATD_CHECK_STATUS(atd_cycle_run(ctx, c, s, NULL, NULL, r), ATD_OK);
+            ATD_CHECK_CLOSE(r->time_in_gear_s[0], 8.0, 0.0, 1e-9);
+            ATD_CHECK(r->span[0].quality.time_outside_s <= 1.0); /* 0.7 s, as in Drive */
+            free(r);
+        }
+        ATD_CHECK_STATUS(atd_cycle_coast_selector(ctx, c, s, -1.0, &p), ATD_ERR_RANGE);
+        ATD_CHECK(strstr(atd_ctx_message(ctx), "allowed [0, 100] m/s") != NULL);
+    }
+    atd_profile_free(&p);
+    atd_scenario_destroy(s);
+    atd_cycle_destroy(c);
+}
+
 /* What the converter table rests on: at a given speed ratio the steady torques scale with
  * the pump speed squared. */
 static void test_similarity(atd_ctx *ctx)
@@ -243,6 +302,7 @@ int main(void)
         test_cycle(ctx, files[k]);
     }
     test_grade_and_errors(ctx);
+    test_coast_selector(ctx);
     atd_ctx_destroy(ctx);
     ATD_TEST_END();
 }
