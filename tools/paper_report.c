@@ -10,7 +10,6 @@
 #include "atdrive/engine.h"
 #include "atdrive/status.h"
 #include "atdrive/version.h"
-#include "core/params_internal.h"
 #include "paper.h"
 
 static const char report_css[] =

@@ -52,6 +52,12 @@ typedef struct atd_param_table {
  *  names the group, key, value and allowed range. */
 ATD_API int atd_params_check(atd_ctx *ctx, const atd_param_table *table, const void *params);
 
+/** The value of entry d in the struct params (the one its table describes) as the files
+ *  write it, without the unit: "1e-300", "2.8, 1.6" (an array), "true", "4"; reals in file
+ *  units to `digits` significant digits. Writes at most len bytes, NUL-terminated. */
+ATD_API void atd_param_value_text(const atd_param_desc *d, const void *params, int digits,
+                                  char *buf, size_t len);
+
 #ifdef __cplusplus
 }
 #endif

@@ -50,9 +50,5 @@ int atd_param_check_entry(atd_ctx *ctx, const atd_param_table *table, const atd_
 const atd_param_desc *atd_param_find(const atd_param_table *table, const char *key);
 /* Copies parameter d (a value, or an array and its length) from the struct src to dst. */
 void atd_param_copy(const atd_param_desc *d, unsigned char *dst, const unsigned char *src);
-/* "1e-300", "2.8, 1.6", "true": the value of d in the struct params, in file units (without
- * the unit), reals to digits significant digits. */
-void atd_param_value_text(const atd_param_desc *d, const void *params, int digits, char *buf,
-                          size_t len);
 
 #endif

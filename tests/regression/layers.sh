@@ -17,7 +17,6 @@ set -u
 # FILE (a shell pattern, relative to the source tree), INCLUDED HEADER, reason. An entry that
 # no longer matches any #include fails the test: delete it.
 known='
-tools/*.c core/params_internal.h the paper report formats parameter values with the internal table helpers; a public get/set-by-name parameter API replaces them
 '
 
 # scan ROOT KNOWN: prints every violation in the tree at ROOT as FILE:LINE: reason and
