@@ -39,6 +39,9 @@ endforeach()
 target_link_options(test_noalloc PRIVATE -Wl,--wrap=malloc -Wl,--wrap=calloc
                     -Wl,--wrap=realloc)
 
+# test_mat_limit gives the .mat stream a small row limit of its own (see the file).
+target_link_options(test_mat_limit PRIVATE -Wl,--wrap=atd_mat_max_rows)
+
 # Command-line tests: shell scripts in tests/regression, given the CLI and the source tree.
 file(GLOB ATD_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/regression/*.sh)
 foreach(script ${ATD_CLI_TESTS})
