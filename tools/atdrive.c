@@ -131,6 +131,7 @@ static void usage(FILE *f)
             "  stand [OPTIONS]           virtual converter test stand: steady figures, transients\n"
             "  fit MEASURED.csv          fit the converter's parameters to a measured characteristic\n"
             "  cycle NAME|FILE [--out D] drive a cycle (udds, hwfet, us06, wltc, nedc): fuel, trace\n"
+            "  engine-map [FILE] --out D the mean-value engine's steady maps as .vfld/.vmap files\n"
             "  paper [--out DIR]         run every experiment of the paper: data, figures, report\n"
             "  plot CSV --x COL --y COLS draw columns of a run's CSV as PNG or SVG\n"
             "\n"
@@ -203,6 +204,9 @@ static int dispatch(int argc, char **argv)
     if (strcmp(cmd, "cycle") == 0) {
         return atd_cmd_cycle(argc - 1, argv + 1);
     }
+    if (strcmp(cmd, "engine-map") == 0) {
+        return atd_cmd_engine_map(argc - 1, argv + 1);
+    }
 #ifndef ATD_CLI_LIGHT
     if (strcmp(cmd, "paper") == 0) {
         return atd_cmd_paper(argc - 1, argv + 1);
@@ -213,7 +217,7 @@ static int dispatch(int argc, char **argv)
 #endif
     char shown[256];
     fprintf(stderr,
-            "atdrive: unknown command '%s' (commands: run, map, check, stand, fit, cycle, paper, plot; see atdrive "
+            "atdrive: unknown command '%s' (commands: run, map, check, stand, fit, cycle, engine-map, paper, plot; see atdrive "
             "--help)\n",
             atd_text_escape(cmd, shown, sizeof shown));
     return ATD_EXIT_USAGE;

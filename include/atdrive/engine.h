@@ -125,12 +125,53 @@ typedef struct atd_engine_params {
     double alternator_efficiency;      /**< eta_alt, electrical out / mechanical in [-]; 0.6 */
 } atd_engine_params;
 
+/** Which engine model a scenario runs (docs/model-engine.md, "engine from maps"). */
+typedef enum atd_engine_model {
+    ATD_ENGINE_MEAN_VALUE = 0, /**< the mean-value engine above (default, the paper's) */
+    ATD_ENGINE_MAP = 1         /**< steady maps with a first-order torque lag */
+} atd_engine_model;
+
+#define ATD_EMAP_PATH_LEN 1024 /**< file names of the maps */
+#define ATD_EMAP_SPEEDS_MAX 128 /**< speeds of a curve or of a map */
+#define ATD_EMAP_POINTS_MAX 4096 /**< points of a map */
+
+/** A map z(speed, y) given per speed: n_speeds speeds, increasing, each with the points
+ *  row_start[i] .. row_start[i+1]-1 of y increasing (at least two). Linear in y within a row,
+ *  then linear in speed between the rows; held at the ends (no extrapolation). */
+typedef struct atd_engine_table {
+    size_t n_speeds;
+    double speed_rad_s[ATD_EMAP_SPEEDS_MAX];
+    size_t row_start[ATD_EMAP_SPEEDS_MAX + 1];
+    double y[ATD_EMAP_POINTS_MAX]; /**< torque [N m] (fuel map) or throttle [deg] */
+    double z[ATD_EMAP_POINTS_MAX]; /**< fuel [kg/s] (fuel map) or torque [N m] */
+} atd_engine_table;
+
+/** The engine from maps: its tables (SI) and its own parameters. The ECU logic (closed
+ *  throttle with hysteresis, fuel cut, rev limiter, idle PI) and the crank inertia are the
+ *  mean-value engine's parameters (atd_engine_params), shared by both models. */
+typedef struct atd_engine_map {
+    atd_engine_model model;                    /**< ATD_ENGINE_MEAN_VALUE: the rest unused */
+    char full_load_file[ATD_EMAP_PATH_LEN];    /**< .vfld as given (messages) */
+    char fuel_map_file[ATD_EMAP_PATH_LEN];     /**< .vmap as given */
+    char throttle_map_file[ATD_EMAP_PATH_LEN]; /**< throttle map as given */
+    size_t n_full_load;                        /**< points of the full-load curve, >= 2 */
+    double fl_speed_rad_s[ATD_EMAP_SPEEDS_MAX];
+    double fl_torque_Nm[ATD_EMAP_SPEEDS_MAX];  /**< full-load torque [N m] */
+    double fl_motoring_Nm[ATD_EMAP_SPEEDS_MAX]; /**< motoring (drag) torque [N m], <= full load */
+    atd_engine_table throttle;                 /**< brake torque [N m] (speed, throttle deg) */
+    atd_engine_table fuel;                     /**< fuel rate [kg/s] (speed, torque N m) */
+    double torque_lag_s;                       /**< first-order torque lag tau [s]; 0.1 */
+    double idle_torque_range_Nm;               /**< torque the idle valve adds fully open [N m] */
+} atd_engine_map;
+
 /** Parameters plus derived constants (throttle flow constant m_at1 ...). */
 typedef struct atd_engine {
     atd_engine_params p;
     double m_at1;      /**< throttle flow constant [kg K^0.5/(s Pa)] */
     double open_flow_kg_s; /**< choked flow of the fully open plate, m_at1 p_a / sqrt(T_a) */
     double beta2_slope;    /**< -d beta2/d p_r on its linear end, beta2(p_l)/(1 - p_l) (0: none) */
+    const atd_engine_map *map; /**< NULL: the mean-value engine; else the engine from maps
+                                    (not owned: it must outlive the engine) */
 } atd_engine;
 
 /** Everything the engine computes at one instant (outputs and audit). */
@@ -150,6 +191,37 @@ typedef struct atd_engine_out {
     double vol_efficiency;        /**< eta_v [-] */
     double exhaust_pressure_Pa;   /**< p_ex [Pa] */
 } atd_engine_out;
+
+/** Defaults of the map engine's own values: model mean-value, no tables,
+ *  torque lag 0.1 s, idle torque range 60 N m (about the mean-value engine's 63 N m). */
+ATD_API void atd_engine_map_default(atd_engine_map *m);
+/** The descriptor table of the map engine's own numbers (group "engine": torque_lag_s,
+ *  idle_torque_range_Nm). */
+ATD_API const atd_param_table *atd_engine_map_param_table(void);
+/** Checks a map engine's tables against the full-load curve (speeds increasing, values
+ *  finite, motoring <= full load, fuel >= 0, the fuel map covering motoring to full load at
+ *  every speed of the full-load range) and its numbers; ATD_OK for a mean-value model. */
+ATD_API int atd_engine_map_validate(atd_ctx *ctx, const atd_engine_map *m);
+/** atd_engine_init with a map: map NULL or of model ATD_ENGINE_MEAN_VALUE gives the
+ *  mean-value engine, else the engine from maps (map must outlive eng). The map engine uses
+ *  the same state vector: x[ATD_ENG_X_FUEL_LAG] holds its lagged brake torque [N m],
+ *  x[ATD_ENG_X_MANIFOLD_PRESSURE] and x[ATD_ENG_X_FILM_MASS] are held at 0. */
+ATD_API int atd_engine_init_map(atd_ctx *ctx, atd_engine *eng, const atd_engine_params *p,
+                                const atd_engine_map *map);
+/** The steady maps of the mean-value engine eng (no map) at n_speeds speeds evenly from
+ *  speed_min_rpm to speed_max_rpm (2 to ATD_EMAP_SPEEDS_MAX): full load (90 deg, idle valve closed),
+ *  motoring (closed throttle in the fuel cut, valve at the dash-pot), the throttle map at
+ *  fixed throttle nodes (valve closed) and the fuel map on the throttle map's torques (plus
+ *  the motoring torque), and idle_torque_range_Nm from the valve's torque at idle speed
+ *  (docs/model-engine.md, engine from maps). The map is then validated. */
+ATD_API int atd_engine_map_from_engine(atd_ctx *ctx, const atd_engine *eng,
+                                       double speed_min_rpm, double speed_max_rpm,
+                                       size_t n_speeds, atd_engine_map *m);
+/** Full-load and motoring torque of a map engine at speed w [N m] (ends held). */
+ATD_API double atd_engine_map_full_load(const atd_engine_map *m, double w_rad_s);
+ATD_API double atd_engine_map_motoring(const atd_engine_map *m, double w_rad_s);
+/** z(w, y) of a table (atd_engine_table's interpolation). */
+ATD_API double atd_engine_table_eval(const atd_engine_table *t, double w_rad_s, double y);
 
 ATD_API void atd_engine_params_default(atd_engine_params *p);
 ATD_API const atd_param_table *atd_engine_param_table(void);

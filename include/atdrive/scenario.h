@@ -132,6 +132,9 @@ typedef struct atd_scenario {
     atd_converter_params converter;
     atd_lockup_params lockup;
     atd_engine_params engine;
+    /** The engine model (mean-value by default) and, for the engine from maps, its tables
+     *  (engine.model = "map", docs/file-formats.md); driveline kind only. */
+    atd_engine_map engine_map;
     atd_gearbox_params gearbox;
     atd_vehicle_params vehicle;
     atd_driver_params driver;      /**< used when driveline.speed_trace_m_s has points */

@@ -396,7 +396,19 @@ int atd_engine_init(atd_ctx *ctx, atd_engine *eng, const atd_engine_params *p)
     eng->m_at1 = p->throttle_discharge_coeff * area * psi_max / sqrt(p->gas_constant_J_kgK);
     eng->open_flow_kg_s = eng->m_at1 * p->ambient_pressure_Pa / sqrt(p->ambient_temperature_K);
     eng->beta2_slope = p->beta2_pl < 1.0 ? beta2_root(p, p->beta2_pl) / (1.0 - p->beta2_pl) : 0.0;
+    eng->map = NULL;
     return ATD_OK;
+}
+
+int atd_engine_init_map(atd_ctx *ctx, atd_engine *eng, const atd_engine_params *p,
+                        const atd_engine_map *map)
+{
+    int rc = atd_engine_init(ctx, eng, p);
+    if (rc == ATD_OK && map != NULL && map->model != ATD_ENGINE_MEAN_VALUE) {
+        rc = atd_engine_map_validate(ctx, map);
+        eng->map = rc == ATD_OK ? map : NULL;
+    }
+    return rc;
 }
 
 /* ---- Air path ------------------------------------------------------------------------- */
@@ -609,9 +621,69 @@ double atd_engine_accessory_torque(const atd_engine_params *p, double w_rad_s)
 
 /* ---- Right-hand side ------------------------------------------------------------------ */
 
+/* ---- The engine from maps ------------------------------------------------------------ *
+ * States: the lagged brake torque T (in the slot of the fuel lag), the idle integrator and
+ * the fuel used; the manifold and film slots are held at 0. The demand is the throttle map's
+ * torque plus what the idle valve adds, within motoring and full load; in a fuel cut (or the
+ * rev limiter's) the motoring torque:
+ *   T_dem = clamp(T_thr(alpha, w) + u T_isc, T_mot(w), T_fl(w)),  T_dem = T_mot(w) in a cut
+ *   dT/dt = (T_dem - T) / tau
+ * The injector follows the demand at once (as the mean-value engine's injection follows the
+ * air), the torque lags behind it: fuel = FC(w, T_dem), 0 in a cut. */
+static double map_demand(const atd_engine *eng, const atd_engine_modes *m, double alpha_deg,
+                         double w_rad_s, double valve)
+{
+    const atd_engine_map *mp = eng->map;
+    double mot = atd_engine_map_motoring(mp, w_rad_s);
+    if (m->fuel_cut || m->rev_cut) {
+        return mot;
+    }
+    double t = atd_engine_table_eval(&mp->throttle, w_rad_s, alpha_deg) +
+               valve * mp->idle_torque_range_Nm;
+    return max2(mot, min2(t, atd_engine_map_full_load(mp, w_rad_s)));
+}
+
+static void map_derivatives(const atd_engine *eng, const atd_engine_modes *m, double alpha_deg,
+                            double w_rad_s, const double *x, double *dxdt, atd_engine_out *out)
+{
+    const atd_engine_params *p = &eng->p;
+    double u_i = x[ATD_ENG_X_ISC_INTEGRATOR];
+    double valve = isc_valve(p, m->isc, w_rad_s, u_i);
+    double demand = map_demand(eng, m, alpha_deg, w_rad_s, valve);
+    int cut = m->fuel_cut || m->rev_cut;
+    double fuel = cut ? 0.0 : max2(0.0, atd_engine_table_eval(&eng->map->fuel, w_rad_s, demand));
+    double torque = x[ATD_ENG_X_FUEL_LAG];
+    if (dxdt != NULL) {
+        dxdt[ATD_ENG_X_MANIFOLD_PRESSURE] = 0.0;
+        dxdt[ATD_ENG_X_FILM_MASS] = 0.0;
+        dxdt[ATD_ENG_X_FUEL_LAG] = (demand - torque) / eng->map->torque_lag_s;
+        dxdt[ATD_ENG_X_ISC_INTEGRATOR] = isc_integrator_rate(p, m->isc, w_rad_s, u_i, valve);
+        dxdt[ATD_ENG_X_FUEL_USED] = fuel;
+    }
+    if (out != NULL) {
+        double mot = atd_engine_map_motoring(eng->map, w_rad_s);
+        out->torque_Nm = torque;
+        out->indicated_torque_Nm = torque - mot;
+        out->loss_torque_Nm = -mot;
+        out->throttle_flow_kg_s = 0.0;
+        out->isc_flow_kg_s = 0.0;
+        out->port_flow_kg_s = 0.0;
+        out->injected_fuel_kg_s = fuel;
+        out->cylinder_fuel_kg_s = fuel;
+        out->lambda = cut ? (double)INFINITY : p->lambda_ref;
+        out->isc_valve = valve;
+        out->vol_efficiency = 0.0;
+        out->exhaust_pressure_Pa = p->ambient_pressure_Pa;
+    }
+}
+
 void atd_engine_derivatives(const atd_engine *eng, const atd_engine_modes *m, double alpha_deg,
                             double w_rad_s, const double *x, double *dxdt, atd_engine_out *out)
 {
+    if (eng->map != NULL) {
+        map_derivatives(eng, m, alpha_deg, w_rad_s, x, dxdt, out);
+        return;
+    }
     const atd_engine_params *p = &eng->p;
     double p_m = x[ATD_ENG_X_MANIFOLD_PRESSURE];
     double m_ff = x[ATD_ENG_X_FILM_MASS];
@@ -709,7 +781,8 @@ void atd_engine_indicators(const atd_engine *eng, const atd_engine_modes *m, dou
 {
     atd_engine_out out;
     out.port_flow_kg_s =
-        port_air(&eng->p, w_rad_s, x[ATD_ENG_X_MANIFOLD_PRESSURE]).mdot_kg_s;
+        eng->map != NULL ? 0.0
+                         : port_air(&eng->p, w_rad_s, x[ATD_ENG_X_MANIFOLD_PRESSURE]).mdot_kg_s;
     atd_engine_indicators_from(eng, m, alpha_deg, w_rad_s, x, &out, g);
 }
 
@@ -736,7 +809,10 @@ void atd_engine_indicators_from(const atd_engine *eng, const atd_engine_modes *m
         g[ATD_ENG_G_ISC_LOW] = INACTIVE_INDICATOR;
         g[ATD_ENG_G_ISC_HIGH] = INACTIVE_INDICATOR;
     }
-    g[ATD_ENG_G_MISFIRE] = misfire_indicator(p, out->port_flow_kg_s, x[ATD_ENG_X_FUEL_LAG]);
+    /* The map engine has no mixture: it never misfires. */
+    g[ATD_ENG_G_MISFIRE] = eng->map != NULL
+                               ? INACTIVE_INDICATOR
+                               : misfire_indicator(p, out->port_flow_kg_s, x[ATD_ENG_X_FUEL_LAG]);
     g[ATD_ENG_G_REV_LIMIT] = m->rev_cut ? w_rad_s - p->rev_resume_rad_s
                                         : p->rev_limit_rad_s - w_rad_s;
 }
@@ -790,8 +866,12 @@ int atd_engine_update_modes(const atd_engine *eng, atd_engine_modes *m, double a
         }
     }
 
-    port_flow pf = port_air(p, w_rad_s, x[ATD_ENG_X_MANIFOLD_PRESSURE]);
-    m->misfire = misfire_indicator(p, pf.mdot_kg_s, x[ATD_ENG_X_FUEL_LAG]) < 0.0;
+    if (eng->map != NULL) {
+        m->misfire = 0;
+    } else {
+        port_flow pf = port_air(p, w_rad_s, x[ATD_ENG_X_MANIFOLD_PRESSURE]);
+        m->misfire = misfire_indicator(p, pf.mdot_kg_s, x[ATD_ENG_X_FUEL_LAG]) < 0.0;
+    }
 
     if (m->throttle_closed != old.throttle_closed || m->fuel_cut != old.fuel_cut ||
         m->isc != old.isc || m->misfire != old.misfire || m->rev_cut != old.rev_cut) {
@@ -908,6 +988,23 @@ static void steady_state(const operating_point *op, int fuel_cut, double *x,
     m->rev_cut = 0;
 }
 
+/* The map engine's steady state: the torque at its demand, u_i = valve (FROZEN). */
+static void map_steady_state(const operating_point *op, int fuel_cut, double *x,
+                             atd_engine_modes *m)
+{
+    const atd_engine_params *p = &op->eng->p;
+    m->throttle_closed = op->alpha_deg < p->closed_throttle_deg;
+    m->fuel_cut = fuel_cut;
+    m->isc = ATD_ISC_FROZEN;
+    m->misfire = 0;
+    m->rev_cut = 0;
+    x[ATD_ENG_X_MANIFOLD_PRESSURE] = 0.0;
+    x[ATD_ENG_X_FILM_MASS] = 0.0;
+    x[ATD_ENG_X_FUEL_LAG] = map_demand(op->eng, m, op->alpha_deg, op->w_rad_s, op->valve);
+    x[ATD_ENG_X_ISC_INTEGRATOR] = op->valve;
+    x[ATD_ENG_X_FUEL_USED] = 0.0;
+}
+
 static int check_speed(atd_ctx *ctx, const atd_engine *eng, double w_rad_s, const char *fn)
 {
     if (!isfinite(w_rad_s) || !(w_rad_s >= eng->p.min_speed_rad_s)) {
@@ -935,7 +1032,11 @@ int atd_engine_steady_at_speed(atd_ctx *ctx, const atd_engine *eng, double alpha
     }
     operating_point op = {eng, alpha_deg, w_rad_s, valve};
     atd_engine_modes m;
-    steady_state(&op, fuel_cut != 0, x, &m);
+    if (eng->map != NULL) {
+        map_steady_state(&op, fuel_cut != 0, x, &m);
+    } else {
+        steady_state(&op, fuel_cut != 0, x, &m);
+    }
     if (out != NULL) {
         atd_engine_derivatives(eng, &m, alpha_deg, w_rad_s, x, NULL, out);
     }
@@ -967,6 +1068,29 @@ static double idle_residual(const void *data, double u)
     return idle_torque(&t->op, u) - t->load_Nm;
 }
 
+/* The map engine at idle: the demand is linear in the valve where it lies between motoring
+ * and full load, so the valve that holds the load is found directly. */
+static int map_idle_steady(atd_ctx *ctx, idle_target *t, double *x, atd_engine_modes *m)
+{
+    const atd_engine *eng = t->op.eng;
+    const atd_engine_params *p = &eng->p;
+    atd_engine_modes fired = {1, 0, ATD_ISC_FROZEN, 0, 0};
+    double w = p->idle_speed_rad_s;
+    double closed = map_demand(eng, &fired, 0.0, w, 0.0);
+    double open = map_demand(eng, &fired, 0.0, w, 1.0);
+    if (t->load_Nm < closed || t->load_Nm > open) {
+        return atd_ctx_error(ctx, ATD_ERR_NO_STEADY_STATE,
+                             "engine idle at %.6g rpm: a load of %.6g N m is outside what the "
+                             "idle valve can hold (%.6g N m closed to %.6g N m fully open)",
+                             w / ATD_RPM, t->load_Nm, closed, open);
+    }
+    double base = atd_engine_table_eval(&eng->map->throttle, w, 0.0);
+    t->op.valve = min2(max2((t->load_Nm - base) / eng->map->idle_torque_range_Nm, 0.0), 1.0);
+    map_steady_state(&t->op, 0, x, m);
+    atd_engine_update_modes(eng, m, 0.0, w, x);
+    return ATD_OK;
+}
+
 int atd_engine_idle_steady(atd_ctx *ctx, const atd_engine *eng, double load_Nm, double *x,
                            atd_engine_modes *m)
 {
@@ -976,6 +1100,9 @@ int atd_engine_idle_steady(atd_ctx *ctx, const atd_engine *eng, double load_Nm, 
                              "a finite number", load_Nm);
     }
     idle_target t = {{eng, 0.0, p->idle_speed_rad_s, 0.0}, load_Nm};
+    if (eng->map != NULL) {
+        return map_idle_steady(ctx, &t, x, m);
+    }
     double r_closed = idle_residual(&t, 0.0);
     double r_open = idle_residual(&t, 1.0);
     if (r_closed > 0.0 || r_open < 0.0) {

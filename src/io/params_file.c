@@ -8,6 +8,7 @@
 #include "atdrive/io.h"
 #include "atdrive/status.h"
 #include "io/config.h"
+#include "io/engine_map_file.h"
 #include "io/params_file.h"
 #include "model/scenario_internal.h"
 
@@ -111,7 +112,10 @@ int atd_param_file_check(atd_ctx *ctx, const char *path, const config_setting_t 
         const atd_component *c = atd_component_find(config_setting_name(g));
         void *params = atd_component_params(scratch, c);
         c->set_defaults(params);
-        rc = atd_cfg_read_group(&l, g, c->table(), params);
+        atd_engine_map_default(&scratch->engine_map);
+        rc = strcmp(c->group, "engine") == 0
+                 ? atd_engine_group_read(&l, g, c->table(), params, &scratch->engine_map)
+                 : atd_cfg_read_group(&l, g, c->table(), params);
         if (rc == ATD_OK && (rc = c->validate(ctx, params)) != ATD_OK) {
             atd_ctx_prefix(ctx, "%s:%u: invalid %s parameters: ", path, atd_cfg_line(g),
                            c->group);
@@ -160,7 +164,9 @@ int atd_params_load_all(atd_ctx *ctx, const char *path, atd_scenario *s)
         const config_setting_t *g = config_setting_get_elem(root, (unsigned)i);
         const atd_component *c = atd_component_find(config_setting_name(g));
         void *params = atd_component_params(copy, c);
-        rc = atd_cfg_read_group(&l, g, c->table(), params);
+        rc = strcmp(c->group, "engine") == 0
+                 ? atd_engine_group_read(&l, g, c->table(), params, &copy->engine_map)
+                 : atd_cfg_read_group(&l, g, c->table(), params);
         if (rc == ATD_OK && (rc = c->validate(ctx, params)) != ATD_OK) {
             atd_ctx_prefix(ctx, "%s:%u: invalid %s parameters: ", path, atd_cfg_line(g),
                            c->group);

@@ -23,6 +23,7 @@
 #include "atdrive/status.h"
 #include "core/params_internal.h"
 #include "io/config.h"
+#include "io/engine_map_file.h"
 #include "io/output.h"
 #include "io/params_file.h"
 #include "io/scenario_read.h"
@@ -426,7 +427,9 @@ static int read_component(reader *r, const config_setting_t *refs, size_t k, atd
         r->comp = (int)k;
         r->file = 0;
         if (rc == ATD_OK) {
-            rc = atd_cfg_read_group(l, ovr, t, params);
+            rc = strcmp(c->group, "engine") == 0
+                     ? atd_engine_group_read(l, ovr, t, params, &s->engine_map)
+                     : atd_cfg_read_group(l, ovr, t, params);
         }
         r->comp = -1;
         if (rc != ATD_OK) {

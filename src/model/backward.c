@@ -142,7 +142,7 @@ atd_backward_map *atd_backward_map_create(atd_ctx *ctx, const atd_scenario *s)
     atd_engine eng;
     int rc = atd_converter_init(ctx, &tc, &s->converter);
     if (rc == ATD_OK) {
-        rc = atd_engine_init(ctx, &eng, &s->engine);
+        rc = atd_engine_init_map(ctx, &eng, &s->engine, &s->engine_map);
     }
     double ct0 = 0.0;
     if (rc == ATD_OK) {

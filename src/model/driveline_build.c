@@ -91,7 +91,7 @@ int atd_driveline_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a)
         rc = atd_converter_init(ctx, &d->tc, &s->converter);
     }
     if (rc == ATD_OK) {
-        rc = atd_engine_init(ctx, &d->eng, &s->engine);
+        rc = atd_engine_init_map(ctx, &d->eng, &s->engine, &d->s.engine_map);
     }
     if (rc != ATD_OK) {
         dl_destroy(d);
@@ -119,6 +119,11 @@ int atd_driveline_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a)
     memcpy(d->x_nominal, nominal, sizeof nominal);
     for (int i = 0; i < DL_NX; i++) {
         d->state_names[i] = dl_state_names[i];
+    }
+    if (d->eng.map != NULL) {
+        /* The engine from maps keeps its lagged torque where the fuel lag is. */
+        d->x_nominal[DX_ENG + ATD_ENG_X_FUEL_LAG] = 10.0;
+        d->state_names[DX_ENG + ATD_ENG_X_FUEL_LAG] = "engine_torque_lag_Nm";
     }
     /* The driver's and the grade's states only when there is a driver or a grade: a
      * driveline without them integrates exactly the states it always had. */

@@ -293,6 +293,7 @@ int atd_scenario_defaults(atd_ctx *ctx, atd_scenario *s, atd_scenario_kind kind)
     for (size_t i = 0; i < N_COMPONENTS; i++) {
         components[i].set_defaults(atd_component_params(s, &components[i]));
     }
+    atd_engine_map_default(&s->engine_map);
     s->rig.turbine_load_Nm = -100.0;
     s->rig.turbine_brake = 1;
     s->rig.lockup_trigger = ATD_LOCKUP_NEVER;
@@ -500,6 +501,15 @@ static int check_components(const vctx *v, const atd_scenario *s)
             char where[WHERE_LEN], spelled[KEY_LEN];
             place(v, c->group, NULL, where, sizeof where, spelled, sizeof spelled);
             atd_ctx_prefix(v->ctx, "%sinvalid %s parameters: ", where, c->group);
+            return rc;
+        }
+    }
+    if (s->kind != ATD_SCENARIO_RIG) {
+        int rc = atd_engine_map_validate(v->ctx, &s->engine_map);
+        if (rc != ATD_OK) {
+            char where[WHERE_LEN], spelled[KEY_LEN];
+            place(v, "engine", NULL, where, sizeof where, spelled, sizeof spelled);
+            atd_ctx_prefix(v->ctx, "%sinvalid engine maps: ", where);
             return rc;
         }
     }

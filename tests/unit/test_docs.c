@@ -16,7 +16,8 @@ int main(void)
     }
     const atd_param_table *tables[] = {atd_converter_param_table(), atd_lockup_param_table(),
                                        atd_engine_param_table(), atd_gearbox_param_table(),
-                                       atd_vehicle_param_table(), atd_driver_param_table()};
+                                       atd_vehicle_param_table(), atd_driver_param_table(),
+                                       atd_engine_map_param_table()};
     for (size_t t = 0; t < sizeof tables / sizeof tables[0]; t++) {
         for (size_t i = 0; i < tables[t]->count; i++) {
             const atd_param_desc *d = &tables[t]->entries[i];
