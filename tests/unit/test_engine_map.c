@@ -234,6 +234,8 @@ static void expect_refused(const char *vfld, const char *vmap, const char *thr,
     atd_ctx_destroy(ctx);
 }
 
+static void test_file_round_trip(void);
+
 static void test_files(void)
 {
     snprintf(dir, sizeof dir, "/tmp/atd_emap_XXXXXX");
@@ -282,6 +284,7 @@ static void test_files(void)
                    "t.csv:2", "not a finite number");
     expect_refused(good_vfld, good_vmap, good_thr, "  torque_lag_s = 0.0;\n", "torque_lag_s",
                    "s.cfg:");
+    test_file_round_trip();
     const char *const files[] = {"e.vfld", "e.vmap", "t.csv", "s.cfg"};
     for (size_t i = 0; i < sizeof files / sizeof files[0]; i++) {
         char path[256];
@@ -289,6 +292,117 @@ static void test_files(void)
         remove(path);
     }
     remove(dir);
+}
+
+/* The map written as `atdrive engine-map` writes it (speeds in rpm to 15 digits, the rest to
+ * 17) reads back as the same doubles: the engine from the files is the mean-value engine's at
+ * every node, to the last bit. */
+static void put_table(FILE *f, const atd_engine_table *t, const char *header, double z_scale)
+{
+    fprintf(f, "%s\n", header);
+    for (size_t r = 0; r < t->n_speeds; r++) {
+        for (size_t k = t->row_start[r]; k < t->row_start[r + 1]; k++) {
+            fprintf(f, "%.15g,%.17g,%.17g\n", t->speed_rad_s[r] / ATD_RPM, t->y[k],
+                    t->z[k] * z_scale);
+        }
+    }
+}
+
+static int same_values(const double *a, const double *b, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        if (a[i] != b[i]) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+static void test_file_round_trip(void)
+{
+    char path[256];
+    snprintf(path, sizeof path, "%s/e.vfld", dir);
+    FILE *f = fopen(path, "w");
+    ATD_CHECK(f != NULL);
+    if (f == NULL) {
+        return;
+    }
+    fprintf(f, "engine speed [rpm],full load torque [Nm],motoring torque [Nm]\n");
+    for (size_t i = 0; i < map.n_full_load; i++) {
+        fprintf(f, "%.15g,%.17g,%.17g\n", map.fl_speed_rad_s[i] / ATD_RPM, map.fl_torque_Nm[i],
+                map.fl_motoring_Nm[i]);
+    }
+    ATD_CHECK(fclose(f) == 0);
+    snprintf(path, sizeof path, "%s/e.vmap", dir);
+    f = fopen(path, "w");
+    ATD_CHECK(f != NULL);
+    if (f == NULL) {
+        return;
+    }
+    put_table(f, &map.fuel, "engine speed [rpm],torque [Nm],fuel consumption [g/h]", 3.6e6);
+    ATD_CHECK(fclose(f) == 0);
+    snprintf(path, sizeof path, "%s/t.csv", dir);
+    f = fopen(path, "w");
+    ATD_CHECK(f != NULL);
+    if (f == NULL) {
+        return;
+    }
+    put_table(f, &map.throttle, "engine speed [rpm],throttle [deg],torque [Nm]", 1.0);
+    ATD_CHECK(fclose(f) == 0);
+    char cfg[512];
+    snprintf(cfg, sizeof cfg,
+             "name = \"m\";\nkind = \"driveline\";\nduration_s = 1.0;\n"
+             "engine = {\n  model = \"map\";\n  full_load = \"e.vfld\";\n"
+             "  fuel_map = \"e.vmap\";\n  throttle_map = \"t.csv\";\n"
+             "  idle_torque_range_Nm = %.17g;\n};\n"
+             "driveline = {\n  start = \"idle_drive\";\n  throttle_deg = 0.0;\n};\n",
+             map.idle_torque_range_Nm);
+    write_file("s.cfg", cfg);
+    snprintf(path, sizeof path, "%s/s.cfg", dir);
+    atd_ctx *ctx = atd_ctx_create();
+    atd_scenario *s = atd_scenario_load(ctx, path);
+    ATD_CHECK(s != NULL);
+    if (s == NULL) {
+        fprintf(stderr, "%s\n", atd_ctx_message(ctx));
+        atd_ctx_destroy(ctx);
+        return;
+    }
+    const atd_engine_map *m = &s->engine_map;
+    size_t nf = map.fuel.row_start[map.fuel.n_speeds];
+    size_t nt = map.throttle.row_start[map.throttle.n_speeds];
+    int same = m->n_full_load == map.n_full_load && m->fuel.n_speeds == map.fuel.n_speeds &&
+               m->throttle.n_speeds == map.throttle.n_speeds &&
+               m->fuel.row_start[m->fuel.n_speeds] == nf &&
+               m->throttle.row_start[m->throttle.n_speeds] == nt;
+    if (same) {
+        same = same_values(m->fl_speed_rad_s, map.fl_speed_rad_s, map.n_full_load) &&
+               same_values(m->fl_torque_Nm, map.fl_torque_Nm, map.n_full_load) &&
+               same_values(m->fl_motoring_Nm, map.fl_motoring_Nm, map.n_full_load) &&
+               same_values(m->throttle.speed_rad_s, map.throttle.speed_rad_s,
+                           map.throttle.n_speeds) &&
+               same_values(m->throttle.y, map.throttle.y, nt) &&
+               same_values(m->throttle.z, map.throttle.z, nt) &&
+               same_values(m->fuel.y, map.fuel.y, nf);
+    }
+    ATD_CHECK(same);
+    /* The fuel in g/h and back: within a unit of round-off, not always the same double. */
+    double max_rel = 0.0;
+    for (size_t k = 0; same && k < nf; k++) {
+        max_rel = fmax(max_rel, fabs(m->fuel.z[k] / map.fuel.z[k] - 1.0));
+    }
+    ATD_CHECK(max_rel <= 4.0 * 2.220446049250313e-16);
+    atd_engine ef;
+    ATD_CHECK_STATUS(atd_engine_init_map(ctx, &ef, &s->engine, m), ATD_OK);
+    int exact = 1;
+    for (size_t r = 0; r < m->throttle.n_speeds; r++) {
+        for (size_t k = m->throttle.row_start[r]; k < m->throttle.row_start[r + 1]; k++) {
+            exact &= at(&ef, m->throttle.y[k], m->throttle.speed_rad_s[r], 0, 0.0).torque ==
+                     at(&mv, map.throttle.y[k], map.throttle.speed_rad_s[r], 0, 0.0).torque;
+        }
+    }
+    ATD_CHECK(exact);
+    atd_scenario_destroy(s);
+    atd_ctx_destroy(ctx);
 }
 
 int main(void)
