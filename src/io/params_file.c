@@ -48,11 +48,37 @@ static void list_groups(const config_setting_t *root, char *buf, size_t len)
     }
 }
 
+typedef void (*value_hook)(void *user, const atd_param_table *t, const atd_param_desc *d,
+                           unsigned line);
+
+static int param_file_read(atd_ctx *ctx, const char *path, const atd_param_table *t,
+                           void *params, atd_engine_map *map, unsigned *group_line,
+                           value_hook on_value, void *user);
+
 int atd_param_file_read(atd_ctx *ctx, const char *path, const atd_param_table *t, void *params,
                         unsigned *group_line,
                         void (*on_value)(void *user, const atd_param_table *t,
                                          const atd_param_desc *d, unsigned line),
                         void *user)
+{
+    return param_file_read(ctx, path, t, params, NULL, group_line, on_value, user);
+}
+
+int atd_param_file_read_engine(atd_ctx *ctx, const char *path, const atd_param_table *t,
+                               void *params, atd_engine_map *map, unsigned *group_line,
+                               void (*on_value)(void *user, const atd_param_table *t,
+                                                const atd_param_desc *d, unsigned line),
+                               void *user)
+{
+    if (map == NULL) {
+        return atd_ctx_error(ctx, ATD_ERR_INVALID, "atd_param_file_read_engine: no map");
+    }
+    return param_file_read(ctx, path, t, params, map, group_line, on_value, user);
+}
+
+static int param_file_read(atd_ctx *ctx, const char *path, const atd_param_table *t,
+                           void *params, atd_engine_map *map, unsigned *group_line,
+                           value_hook on_value, void *user)
 {
     config_t cfg;
     int rc = atd_cfg_read(ctx, path, &cfg);
@@ -70,7 +96,8 @@ int atd_param_file_read(atd_ctx *ctx, const char *path, const atd_param_table *t
                           t->group, have);
     }
     if (rc == ATD_OK) {
-        rc = atd_cfg_read_group(&l, group, t, params);
+        rc = map != NULL ? atd_engine_group_read(&l, group, t, params, map)
+                         : atd_cfg_read_group(&l, group, t, params);
         if (group_line) {
             *group_line = atd_cfg_line(group);
         }

@@ -7,6 +7,7 @@
 #include <stddef.h>
 
 #include "atdrive/context.h"
+#include "atdrive/engine.h"
 #include "atdrive/params.h"
 #include "io/config.h"
 
@@ -19,6 +20,13 @@ int atd_param_file_read(atd_ctx *ctx, const char *path, const atd_param_table *t
                         void (*on_value)(void *user, const atd_param_table *t,
                                          const atd_param_desc *d, unsigned line),
                         void *user);
+/* The same for the engine group, with the keys of the engine from maps into map
+ * (atd_engine_group_read). */
+int atd_param_file_read_engine(atd_ctx *ctx, const char *path, const atd_param_table *t,
+                               void *params, atd_engine_map *map, unsigned *group_line,
+                               void (*on_value)(void *user, const atd_param_table *t,
+                                                const atd_param_desc *d, unsigned line),
+                               void *user);
 
 /* `atdrive check` of a parsed parameter file: every group read and validated by its
  * component; summary as atd_check_file's. */

@@ -412,7 +412,10 @@ static int read_component(reader *r, const config_setting_t *refs, size_t k, atd
         r->comp = (int)k;
         r->file = file;
         unsigned group_line = 0;
-        rc = atd_param_file_read(l->ctx, resolved, t, params, &group_line, on_value, r);
+        rc = strcmp(c->group, "engine") == 0
+                 ? atd_param_file_read_engine(l->ctx, resolved, t, params, &s->engine_map,
+                                              &group_line, on_value, r)
+                 : atd_param_file_read(l->ctx, resolved, t, params, &group_line, on_value, r);
         r->comp = -1;
         if (rc != ATD_OK) {
             atd_ctx_prefix(l->ctx, "%s:%u: in %s = \"%s\": ", l->path, atd_cfg_line(ref),

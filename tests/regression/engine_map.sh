@@ -53,6 +53,39 @@ CFG
 expect 1 'writes the maps of the mean-value engine' "$cli" engine-map "$work/map_scenario.cfg" \
     --out "$work/y"
 expect 0 'ok|valid|driveline' "$cli" check "$work/map_scenario.cfg"
+# The same engine through the scenario's parameters reference: the same run, byte for byte.
+cat > "$work/tipin_own.cfg" <<CFG
+name = "tipin";
+kind = "driveline";
+duration_s = 8.0;
+output_interval_s = 0.05;
+engine = {
+  model = "map";
+  full_load = "$work/maps/engine.vfld";
+  fuel_map = "$work/maps/engine.vmap";
+  throttle_map = "$work/maps/engine_throttle.csv";
+  idle_torque_range_Nm = $(awk -F'= ' '/idle_torque_range_Nm/ {sub(";", "", $2); print $2}' "$work/maps/engine_engine.cfg");
+};
+driveline = {
+  start = "idle_drive";
+  throttle = { time_s = [0.0, 1.0, 1.5, 5.0, 5.2]; angle_deg = [0.0, 0.0, 30.0, 30.0, 0.0]; };
+};
+CFG
+cat > "$work/tipin_ref.cfg" <<CFG
+name = "tipin";
+kind = "driveline";
+duration_s = 8.0;
+output_interval_s = 0.05;
+parameters = { engine = "$work/maps/engine_engine.cfg"; };
+driveline = {
+  start = "idle_drive";
+  throttle = { time_s = [0.0, 1.0, 1.5, 5.0, 5.2]; angle_deg = [0.0, 0.0, 30.0, 30.0, 0.0]; };
+};
+CFG
+expect 0 'tipin' "$cli" run "$work/tipin_own.cfg" --out "$work/own"
+expect 0 'tipin' "$cli" run "$work/tipin_ref.cfg" --out "$work/ref"
+check "cmp -s '$work/own/tipin.csv' '$work/ref/tipin.csv'" \
+    "the map engine through parameters.engine runs differently from the scenario's own group"
 cat > "$work/missing.cfg" <<CFG
 engine = { model = "map"; full_load = "$work/maps/engine.vfld"; };
 CFG
