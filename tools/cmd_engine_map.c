@@ -25,9 +25,11 @@
 static void em_usage(FILE *f)
 {
     fprintf(f,
-            "usage: atdrive engine-map [SCENARIO] --out DIR [--speeds-rpm MIN,MAX,N]\n\n"
-            "Writes the steady maps of the mean-value engine (of SCENARIO's engine group, else\n"
-            "the paper's engine) in the format of the engine from maps: DIR/<name>.vfld (full\n"
+            "usage: atdrive engine-map [SCENARIO] [--params FILE] --out DIR\n"
+            "                          [--speeds-rpm MIN,MAX,N]\n\n"
+            "Writes the steady maps of the mean-value engine (of SCENARIO's engine group, or of\n"
+            "the engine group of the parameter file FILE, else the paper's engine) in the\n"
+            "format of the engine from maps: DIR/<name>.vfld (full\n"
             "load at 90 deg and motoring torque in the fuel cut), DIR/<name>.vmap (fuel rate\n"
             "over speed and torque), DIR/<name>_throttle.csv (torque over speed and throttle)\n"
             "and DIR/<name>_engine.cfg, a parameter file with engine.model = \"map\" naming\n"
@@ -159,6 +161,7 @@ int atd_cmd_engine_map(int argc, char **argv)
 {
     const char *scenario = NULL;
     const char *out = NULL;
+    const char *params = NULL;
     double lo_rpm = 500.0;
     double hi_rpm = 6500.0;
     double n_speeds = 25.0;
@@ -170,6 +173,8 @@ int atd_cmd_engine_map(int argc, char **argv)
         }
         if (strcmp(arg, "--out") == 0 && i + 1 < argc) {
             out = argv[++i];
+        } else if (strcmp(arg, "--params") == 0 && i + 1 < argc) {
+            params = argv[++i];
         } else if (strcmp(arg, "--speeds-rpm") == 0 && i + 1 < argc) {
             if (parse_speeds(argv[++i], &lo_rpm, &hi_rpm, &n_speeds) != 0 ||
                 !(lo_rpm > 0.0 && hi_rpm > lo_rpm && hi_rpm <= 20000.0) ||
@@ -188,6 +193,10 @@ int atd_cmd_engine_map(int argc, char **argv)
             return ATD_EXIT_USAGE;
         }
     }
+    if (params != NULL && scenario != NULL) {
+        atd_cli_line(stderr, "atdrive engine-map: give a SCENARIO or --params FILE, not both");
+        return ATD_EXIT_USAGE;
+    }
     if (out == NULL) {
         atd_cli_line(stderr, "atdrive engine-map: --out DIR is required");
         em_usage(stderr);
@@ -204,6 +213,10 @@ int atd_cmd_engine_map(int argc, char **argv)
     int rc = s == NULL ? ATD_ERR_INVALID : m == NULL ? ATD_ERR_NOMEM : ATD_OK;
     if (rc == ATD_ERR_NOMEM) {
         rc = atd_ctx_error(ctx, ATD_ERR_NOMEM, "engine-map: out of memory");
+    }
+    if (rc == ATD_OK && params != NULL) {
+        rc = atd_params_load_all(ctx, params, s);
+        scenario = params;
     }
     if (rc == ATD_OK && s->kind != ATD_SCENARIO_DRIVELINE) {
         rc = atd_ctx_error(ctx, ATD_ERR_INVALID,
@@ -229,7 +242,7 @@ int atd_cmd_engine_map(int argc, char **argv)
         rc = ATD_ERR_IO;
         said = 1;
     } else if (rc == ATD_OK) {
-        const char *name = scenario != NULL ? s->name : "engine";
+        const char *name = scenario != NULL && params == NULL ? s->name : "engine";
         rc = write_maps(ctx, m, out, name, scenario != NULL ? scenario : "the paper's car");
     }
     if (rc == ATD_OK && fflush(stdout) != 0) {

@@ -36,6 +36,12 @@ check "awk 'BEGIN {r = $res_J; if (r < 0) r = -r; exit !(r < 1e-5 * $work_J)}'" 
     "the map engine's energy audit leaves $res_J J of $work_J J"
 check "! cmp -s '$work/mv/udds.csv' '$work/map/udds.csv'" "the map engine run is the mean-value run"
 
+expect 0 'wrote .*/engine\.vmap' "$cli" engine-map --params "$src/params/engine_2l.cfg" \
+    --out "$work/maps2l"
+check "cmp -s '$work/maps/engine.vfld' '$work/maps2l/engine.vfld' || [ \"\$(tail -n +2 '$work/maps/engine.vfld')\" = \"\$(tail -n +2 '$work/maps2l/engine.vfld')\" ]" \
+    "the maps of params/engine_2l.cfg are not the default engine's"
+expect 2 'not both' "$cli" engine-map "$src/scenarios/fig11_neutral_coast.cfg" \
+    --params "$src/params/engine_2l.cfg" --out "$work/z"
 expect 2 'out DIR is required' "$cli" engine-map
 expect 2 'speeds-rpm' "$cli" engine-map --out "$work/x" --speeds-rpm 500,400,3
 cat > "$work/map_scenario.cfg" <<CFG
