@@ -8,6 +8,7 @@
 #include "atdrive/io.h"
 #include "atdrive/status.h"
 #include "io/config.h"
+#include "io/engine_map_file.h"
 #include "io/params_file.h"
 #include "model/scenario_internal.h"
 
@@ -47,11 +48,37 @@ static void list_groups(const config_setting_t *root, char *buf, size_t len)
     }
 }
 
+typedef void (*value_hook)(void *user, const atd_param_table *t, const atd_param_desc *d,
+                           unsigned line);
+
+static int param_file_read(atd_ctx *ctx, const char *path, const atd_param_table *t,
+                           void *params, atd_engine_map *map, unsigned *group_line,
+                           value_hook on_value, void *user);
+
 int atd_param_file_read(atd_ctx *ctx, const char *path, const atd_param_table *t, void *params,
                         unsigned *group_line,
                         void (*on_value)(void *user, const atd_param_table *t,
                                          const atd_param_desc *d, unsigned line),
                         void *user)
+{
+    return param_file_read(ctx, path, t, params, NULL, group_line, on_value, user);
+}
+
+int atd_param_file_read_engine(atd_ctx *ctx, const char *path, const atd_param_table *t,
+                               void *params, atd_engine_map *map, unsigned *group_line,
+                               void (*on_value)(void *user, const atd_param_table *t,
+                                                const atd_param_desc *d, unsigned line),
+                               void *user)
+{
+    if (map == NULL) {
+        return atd_ctx_error(ctx, ATD_ERR_INVALID, "atd_param_file_read_engine: no map");
+    }
+    return param_file_read(ctx, path, t, params, map, group_line, on_value, user);
+}
+
+static int param_file_read(atd_ctx *ctx, const char *path, const atd_param_table *t,
+                           void *params, atd_engine_map *map, unsigned *group_line,
+                           value_hook on_value, void *user)
 {
     config_t cfg;
     int rc = atd_cfg_read(ctx, path, &cfg);
@@ -69,7 +96,8 @@ int atd_param_file_read(atd_ctx *ctx, const char *path, const atd_param_table *t
                           t->group, have);
     }
     if (rc == ATD_OK) {
-        rc = atd_cfg_read_group(&l, group, t, params);
+        rc = map != NULL ? atd_engine_group_read(&l, group, t, params, map)
+                         : atd_cfg_read_group(&l, group, t, params);
         if (group_line) {
             *group_line = atd_cfg_line(group);
         }
@@ -111,7 +139,10 @@ int atd_param_file_check(atd_ctx *ctx, const char *path, const config_setting_t 
         const atd_component *c = atd_component_find(config_setting_name(g));
         void *params = atd_component_params(scratch, c);
         c->set_defaults(params);
-        rc = atd_cfg_read_group(&l, g, c->table(), params);
+        atd_engine_map_default(&scratch->engine_map);
+        rc = strcmp(c->group, "engine") == 0
+                 ? atd_engine_group_read(&l, g, c->table(), params, &scratch->engine_map)
+                 : atd_cfg_read_group(&l, g, c->table(), params);
         if (rc == ATD_OK && (rc = c->validate(ctx, params)) != ATD_OK) {
             atd_ctx_prefix(ctx, "%s:%u: invalid %s parameters: ", path, atd_cfg_line(g),
                            c->group);
@@ -160,7 +191,9 @@ int atd_params_load_all(atd_ctx *ctx, const char *path, atd_scenario *s)
         const config_setting_t *g = config_setting_get_elem(root, (unsigned)i);
         const atd_component *c = atd_component_find(config_setting_name(g));
         void *params = atd_component_params(copy, c);
-        rc = atd_cfg_read_group(&l, g, c->table(), params);
+        rc = strcmp(c->group, "engine") == 0
+                 ? atd_engine_group_read(&l, g, c->table(), params, &copy->engine_map)
+                 : atd_cfg_read_group(&l, g, c->table(), params);
         if (rc == ATD_OK && (rc = c->validate(ctx, params)) != ATD_OK) {
             atd_ctx_prefix(ctx, "%s:%u: invalid %s parameters: ", path, atd_cfg_line(g),
                            c->group);

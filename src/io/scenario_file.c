@@ -23,6 +23,7 @@
 #include "atdrive/status.h"
 #include "core/params_internal.h"
 #include "io/config.h"
+#include "io/engine_map_file.h"
 #include "io/output.h"
 #include "io/params_file.h"
 #include "io/scenario_read.h"
@@ -473,7 +474,10 @@ static int read_component(reader *r, const config_setting_t *refs, size_t k, atd
         r->comp = (int)k;
         r->file = file;
         unsigned group_line = 0;
-        rc = atd_param_file_read(l->ctx, resolved, t, params, &group_line, on_value, r);
+        rc = strcmp(c->group, "engine") == 0
+                 ? atd_param_file_read_engine(l->ctx, resolved, t, params, &s->engine_map,
+                                              &group_line, on_value, r)
+                 : atd_param_file_read(l->ctx, resolved, t, params, &group_line, on_value, r);
         r->comp = -1;
         if (rc != ATD_OK) {
             atd_ctx_prefix(l->ctx, "%s:%u: in %s = \"%s\": ", l->path, atd_cfg_line(ref),
@@ -488,7 +492,9 @@ static int read_component(reader *r, const config_setting_t *refs, size_t k, atd
         r->comp = (int)k;
         r->file = 0;
         if (rc == ATD_OK) {
-            rc = atd_cfg_read_group(l, ovr, t, params);
+            rc = strcmp(c->group, "engine") == 0
+                     ? atd_engine_group_read(l, ovr, t, params, &s->engine_map)
+                     : atd_cfg_read_group(l, ovr, t, params);
         }
         r->comp = -1;
         if (rc != ATD_OK) {
