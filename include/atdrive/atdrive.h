@@ -8,6 +8,7 @@
 #include "atdrive/context.h"
 #include "atdrive/params.h"
 #include "atdrive/converter.h"
+#include "atdrive/converter_table.h"
 #include "atdrive/engine.h"
 #include "atdrive/driveline_components.h"
 #include "atdrive/driver.h"

@@ -46,6 +46,12 @@ ATD_API int atd_params_load_all(atd_ctx *ctx, const char *path, atd_scenario *s)
  *  (message on ctx). Free with atd_cycle_destroy. */
 ATD_API atd_cycle *atd_cycle_load(atd_ctx *ctx, const char *path);
 
+/** Reads a converter table file (docs/file-formats.md section 8c: CSV with the unit of each
+ *  column in its header, as `atdrive map` and `atdrive map --export csv` write it, or a
+ *  measured characteristic) into *t, checked as atd_converter_table_check does. Every problem
+ *  is refused with the file, the line, the column and the value; *t is then unchanged. */
+ATD_API int atd_converter_table_load(atd_ctx *ctx, const char *path, atd_converter_table *t);
+
 /** Validates a cycle file (a name ending in .csv or .txt: atd_cycle_load, summary "cycle udds:
  *  1370 points, 1369 s, 11.992 km, 2 phases"), a scenario file (recognised by its top-level
  *  `kind`) completely, including the

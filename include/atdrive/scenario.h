@@ -18,6 +18,7 @@
 
 #include "atdrive/context.h"
 #include "atdrive/converter.h"
+#include "atdrive/converter_table.h"
 #include "atdrive/driveline_components.h"
 #include "atdrive/driver.h"
 #include "atdrive/engine.h"
@@ -130,6 +131,10 @@ typedef struct atd_scenario {
                                         the `columns` key, docs/file-formats.md) */
     atd_solver_opts solver;
     atd_converter_params converter;
+    /** The converter model (converter.model in files): the dynamic one with the parameters
+     *  above (default), or a table with an optional lag (a driveline only; the table model
+     *  takes the pump and turbine inertias from converter). */
+    atd_converter_model converter_model;
     atd_lockup_params lockup;
     atd_engine_params engine;
     atd_gearbox_params gearbox;

@@ -426,7 +426,9 @@ static int read_component(reader *r, const config_setting_t *refs, size_t k, atd
         r->comp = (int)k;
         r->file = 0;
         if (rc == ATD_OK) {
-            rc = atd_cfg_read_group(l, ovr, t, params);
+            /* The scenario's converter group also chooses the converter model. */
+            rc = params == (void *)&s->converter ? atd_sf_read_converter(l, ovr, t, s)
+                                                 : atd_cfg_read_group(l, ovr, t, params);
         }
         r->comp = -1;
         if (rc != ATD_OK) {

@@ -224,3 +224,83 @@ int atd_sf_read_driveline(const atd_cfg *l, const config_setting_t *g, atd_scena
     }
     return rc;
 }
+
+/* The scenario's converter group: its parameters (the converter's table) and the converter
+ * model's keys, model = "dynamic" | "table", table = "FILE" (a converter table file,
+ * docs/file-formats.md section 8c, relative to the scenario's folder) and lag_s, the last two
+ * with model = "table" only. */
+int atd_sf_read_converter(const atd_cfg *l, const config_setting_t *g, const atd_param_table *t,
+                          atd_scenario *s)
+{
+    static const char *const model_keys[] = {"model", "table", "lag_s"};
+    static const char *const models[] = {"dynamic", "table"};
+    atd_converter_model *cm = &s->converter_model;
+    int rc = atd_sf_check_section_keys(l, g, t, model_keys, 3);
+    int count = config_setting_length(g);
+    for (int i = 0; i < count && rc == ATD_OK; i++) {
+        const config_setting_t *m = config_setting_get_elem(g, (unsigned)i);
+        const atd_param_desc *d = atd_param_find(t, config_setting_name(m));
+        if (d != NULL) {
+            rc = atd_cfg_read_param(l, m, t, d, &s->converter);
+        }
+    }
+    const config_setting_t *model = atd_cfg_member(g, "model");
+    const config_setting_t *table = atd_cfg_member(g, "table");
+    const config_setting_t *lag = atd_cfg_member(g, "lag_s");
+    size_t k = 0;
+    if (rc == ATD_OK && model != NULL) {
+        rc = atd_cfg_read_choice(l, model, models, 2, &k);
+    }
+    if (rc != ATD_OK) {
+        return rc;
+    }
+    if (k == 0) {
+        const config_setting_t *extra = table != NULL ? table : lag;
+        return extra == NULL ? ATD_OK
+                             : atd_cfg_not_here(l, extra, "only used with converter.model = "
+                                                          "\"table\"");
+    }
+    if (table == NULL) {
+        return atd_cfg_missing(l, g, "table",
+                               "required with model = \"table\": a converter table file "
+                               "(docs/file-formats.md section 8c), e.g. the output of "
+                               "`atdrive map --export csv`");
+    }
+    if (lag != NULL) {
+        static const atd_param_desc lag_desc = {
+            "lag_s", ATD_PARAM_REAL, 0, 1.0, 0.0, ATD_CONVERTER_TABLE_MAX_LAG_S, 0, 0, 0, 0, 0,
+            "s", "first-order lag of the table converter's torques"};
+        double v = 0.0;
+        if ((rc = atd_cfg_read_real(l, lag, &lag_desc, &v)) != ATD_OK) {
+            return rc;
+        }
+        cm->lag_s = v;
+    }
+    const char *ref;
+    char path[ATD_CFG_PATH_LEN];
+    rc = atd_cfg_read_string(l, table, "a converter table file (docs/file-formats.md section 8c)",
+                             &ref);
+    if (rc == ATD_OK && ref[0] == '\0') {
+        rc = atd_cfg_fail(l, table, ATD_ERR_RANGE, "%s = \"\": empty path; give a converter "
+                          "table file", atd_cfg_key_path(table).s);
+    }
+    if (rc == ATD_OK) {
+        rc = atd_sf_resolve_path(l, table, ref, path, sizeof path);
+    }
+    if (rc == ATD_OK && strlen(path) >= sizeof cm->table_path) {
+        rc = atd_cfg_fail(l, table, ATD_ERR_RANGE, "%s: the path is longer than %zu characters",
+                          atd_cfg_key_path(table).s, sizeof cm->table_path - 1);
+    }
+    if (rc != ATD_OK) {
+        return rc;
+    }
+    rc = atd_converter_table_load(l->ctx, path, &cm->table);
+    if (rc != ATD_OK) {
+        atd_ctx_prefix(l->ctx, "%s:%u: in %s = \"%s\": ", l->path, atd_cfg_line(table),
+                       atd_cfg_key_path(table).s, ref);
+        return rc;
+    }
+    cm->kind = ATD_CONVERTER_TABLE;
+    snprintf(cm->table_path, sizeof cm->table_path, "%s", path);
+    return ATD_OK;
+}

@@ -30,5 +30,9 @@ int atd_sf_resolve_path(const atd_cfg *l, const config_setting_t *s, const char 
 /* The assemblies' groups (scenario_groups.c): the rig's and the driveline's. */
 int atd_sf_read_rig(const atd_cfg *l, const config_setting_t *g, atd_scenario *s);
 int atd_sf_read_driveline(const atd_cfg *l, const config_setting_t *g, atd_scenario *s);
+/* The scenario's own converter group: the parameters of t and the converter model's keys
+ * (model, table, lag_s). */
+int atd_sf_read_converter(const atd_cfg *l, const config_setting_t *g, const atd_param_table *t,
+                          atd_scenario *s);
 
 #endif

@@ -92,7 +92,9 @@ void atd_cpl_indicators(const atd_converter *tc, const atd_mech *m, const double
                         double *g)
 {
     int stuck = m->active[ATD_CON_FLOW];
-    if (stuck) {
+    if (m->no_fluid) {
+        g[ATD_CPL_G_FLOW_A] = g[ATD_CPL_G_FLOW_B] = g[ATD_CPL_G_STATOR] = 1.0;
+    } else if (stuck) {
         double fp, fm, l0;
         stuck_pressures(tc, v, lambda, &fp, &fm, &l0);
         g[ATD_CPL_G_FLOW_A] = l0 - fp;
@@ -165,15 +167,16 @@ int atd_cpl_rules(const atd_converter *tc, atd_mech *m, double t, double *v, int
         return rc;
     }
 
-    /* Torus flow. */
-    if (!m->active[ATD_CON_FLOW]) {
+    /* Torus flow (none in the table converter, nor a stator: its rules are the lock-up
+     * clutch's only). */
+    if (!m->no_fluid && !m->active[ATD_CON_FLOW]) {
         if (atd_rule_flow_arrives(f->flow_zero ? -1 : 0, m->flow, v[ATD_V_Q])) {
             f->flow_zero = 0;
             f->stuck_from = m->flow;
             f->change = "the torus flow reaches zero and sticks";
             return atd_mech_engage(m, ATD_CON_FLOW, v, ATD_V_Q, event_loss_J) < 0 ? -1 : 1;
         }
-    } else {
+    } else if (!m->no_fluid) {
         double fp, fm, l0;
         stuck_pressures(tc, v, lambda, &fp, &fm, &l0);
         atd_flow_mode next = atd_rule_flow_start(fp, fm, l0, f->stuck_from);
@@ -187,7 +190,7 @@ int atd_cpl_rules(const atd_converter *tc, atd_mech *m, double t, double *v, int
     }
 
     /* Stator one-way clutch (suspended while the flow is stuck). */
-    if (!m->active[ATD_CON_FLOW]) {
+    if (!m->active[ATD_CON_FLOW] && !m->no_fluid) {
         if (m->active[ATD_CON_STATOR]) {
             if (atd_rule_stator_releases(lambda[ATD_CON_STATOR])) {
                 f->change = "the stator one-way clutch releases";

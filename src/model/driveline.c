@@ -110,6 +110,8 @@ static void dl_evaluate_inputs(const driveline *d, double t, const double *v, dl
                                dl_eval *e)
 {
     e->grade = e->gravity_N = 0.0;
+    e->lag_Nm[0] = aux.lag_Nm[0];
+    e->lag_Nm[1] = aux.lag_Nm[1];
     if (d->has_grade) {
         gravity_at(d, t, aux, e);
     }
@@ -167,6 +169,33 @@ static void dl_evaluate_engine(const driveline *d, const double *v, const double
     atd_engine_derivatives(&d->eng, &d->em, e->throttle_deg, v[ATD_V_P], x_eng, e->deng, &e->eo);
 }
 
+/* The table converter's forces on the pump and turbine rows (model.md section 1b), with the
+ * kinetic clutch torque of e: the steady torques of the table at the speeds, or with a lag
+ * the lagged torques of e (its states), whose rates go to e->dlag_Nm_s. The flow and stator
+ * rows carry nothing (both are held by their constraints). The fluid quantities of e take
+ * the converter's torques (tau_p the pump torque into the converter, tau_t minus the torque
+ * delivered to the turbine) and its loss T_p w_p - T_t w_t, so that outputs and audit read
+ * them as the dynamic model's. */
+static void table_forces(const driveline *d, const double *v, dl_eval *e)
+{
+    double pump_Nm, turbine_Nm;
+    atd_converter_table_eval(&d->s.converter_model.table, v[ATD_V_P], v[ATD_V_T], &pump_Nm,
+                             &turbine_Nm);
+    if (d->has_lag) {
+        double tau = d->s.converter_model.lag_s;
+        e->dlag_Nm_s[0] = (pump_Nm - e->lag_Nm[0]) / tau;
+        e->dlag_Nm_s[1] = (turbine_Nm - e->lag_Nm[1]) / tau;
+        pump_Nm = e->lag_Nm[0];
+        turbine_Nm = e->lag_Nm[1];
+    }
+    e->fl = (atd_converter_fluid){.tau_p_Nm = pump_Nm, .tau_t_Nm = -turbine_Nm,
+                                  .loss_power_W = pump_Nm * v[ATD_V_P] - turbine_Nm * v[ATD_V_T]};
+    e->F[ATD_V_P] = -pump_Nm - e->clutch_kin_Nm;
+    e->F[ATD_V_T] = turbine_Nm + e->clutch_kin_Nm;
+    e->F[ATD_V_S] = 0.0;
+    e->F[ATD_V_Q] = 0.0;
+}
+
 /* The mechanical part: converter, clutch and road forces at physical v with the engine
  * torque of e, and the bordered solve. */
 static void dl_evaluate_mech(const driveline *d, double t, const double *v, dl_eval *e)
@@ -174,7 +203,11 @@ static void dl_evaluate_mech(const driveline *d, double t, const double *v, dl_e
     memcpy(e->v, v, sizeof e->v);
     e->capacity_Nm = capacity(d, t);
     e->clutch_kin_Nm = atd_cpl_clutch_torque(&d->mech, e->capacity_Nm);
-    atd_cpl_forces(&d->tc, &d->mech, v, e->clutch_kin_Nm, e->F, &e->fl);
+    if (d->table) {
+        table_forces(d, v, e);
+    } else {
+        atd_cpl_forces(&d->tc, &d->mech, v, e->clutch_kin_Nm, e->F, &e->fl);
+    }
     e->F[ATD_V_P] += e->eo.torque_Nm;
     e->accessory_Nm = e->oil_pump_Nm = 0.0;
     if (d->has_losses) {
@@ -305,6 +338,10 @@ static void dl_assemble(const driveline *d, const dl_eval *e, double *dxdt)
         dxdt[d->ix_accessory] = e->accessory_Nm * v[ATD_V_P];
         dxdt[d->ix_oil_pump] = e->oil_pump_Nm * v[ATD_V_P];
     }
+    if (d->has_lag) {
+        dxdt[d->ix_lag] = e->dlag_Nm_s[0];
+        dxdt[d->ix_lag + 1] = e->dlag_Nm_s[1];
+    }
 }
 
 static int dl_derivatives(void *self, double t, const double *x, double *dxdt)
@@ -390,6 +427,16 @@ static int dl_jacobian(void *self, double t, const double *x, const double *dxdt
         double h = srur * fmax(fabs(*xj), d->x_nominal[j]);
         *xj += h;
         dl_evaluate(d, t, v0, x + DX_ENG, aux, &e);
+        dl_assemble(d, &e, f1);
+        dl_jac_column(jac, nx, (size_t)j, f1, f0, h);
+    }
+    /* The table converter's lagged torques act on the mechanics only. */
+    for (int k = 0; k < 2 && d->has_lag; k++) {
+        int j = d->ix_lag + k;
+        double h = srur * fmax(fabs(x[j]), d->x_nominal[j]);
+        e = e0;
+        e.lag_Nm[k] += h;
+        dl_evaluate_mech(d, t, v0, &e);
         dl_assemble(d, &e, f1);
         dl_jac_column(jac, nx, (size_t)j, f1, f0, h);
     }
@@ -673,8 +720,8 @@ static void dl_describe(void *self, char *buf, size_t len)
              "%s gear %d (%s), stator %s, flow %s, lock-up %s, vehicle %s, fuel cut %d, "
              "rev limiter %d, idle control mode %d",
              !d->drive ? "neutral" : d->reverse ? "reverse" : "drive", d->gear, d->power_dir > 0 ? "driving" : "coasting",
-             d->mech.active[ATD_CON_STATOR] ? "held" : "free",
-             d->mech.active[ATD_CON_FLOW] ? "stuck"
+             d->table ? "none (table converter)" : d->mech.active[ATD_CON_STATOR] ? "held" : "free",
+             d->table ? "none" : d->mech.active[ATD_CON_FLOW] ? "stuck"
              : d->mech.flow == ATD_FLOW_FORWARD ? "forward" : "reverse",
              lock_names[d->mech.lock], d->mech.active[ATD_CON_WHEEL] ? "held" : "moving",
              d->em.fuel_cut, d->em.rev_cut, (int)d->em.isc);
@@ -818,7 +865,12 @@ static int dl_outputs_fn(void *self, double t, const double *x, double *y)
     y[DY_TR] = co.torque_ratio;
     y[DY_EFF] = co.speed_ratio * co.torque_ratio;
     y[DY_STATOR_HELD] = d->mech.active[ATD_CON_STATOR];
-    y[DY_FLOW_MODE] = d->mech.active[ATD_CON_FLOW] ? 0.0 : (double)d->mech.flow;
+    /* The table converter has no flow: its flow mode is the direction of its pump torque. */
+    y[DY_FLOW_MODE] = d->table ? (co.pump_Nm - co.clutch_Nm > 0.0   ? 1.0
+                                  : co.pump_Nm - co.clutch_Nm < 0.0 ? -1.0
+                                                                    : 0.0)
+                      : d->mech.active[ATD_CON_FLOW] ? 0.0
+                                                     : (double)d->mech.flow;
     y[DY_LOCKUP] = (double)d->mech.lock;
     y[DY_TC] = co.clutch_Nm;
     y[DY_GEAR] = !d->drive ? 0 : d->reverse ? -1 : d->gear;
@@ -932,8 +984,15 @@ static int dl_start(driveline *d, double t0, double *x)
         /* Steady idle in Drive: vehicle held, turbine at rest through the gear, stator held,
          * the converter at stall at the idle speed; the engine delivers the stall pump
          * torque. */
-        atd_converter_steady_point pt;
-        int rc = atd_converter_steady(&d->tc, w_idle, 0.0, &pt);
+        atd_converter_steady_point pt = {0};
+        int rc = ATD_OK;
+        if (d->table) {
+            double turbine_Nm;
+            atd_converter_table_eval(&d->s.converter_model.table, w_idle, 0.0,
+                                     &pt.pump_torque_Nm, &turbine_Nm);
+        } else {
+            rc = atd_converter_steady(&d->tc, w_idle, 0.0, &pt);
+        }
         if (rc != ATD_OK) {
             return atd_ctx_error(d->ctx, ATD_ERR_NO_STEADY_STATE,
                                  "driveline: no converter stall state at the idle speed %.6g rpm",
@@ -950,11 +1009,22 @@ static int dl_start(driveline *d, double t0, double *x)
         m->active[ATD_CON_STATOR] = 1;
         m->active[ATD_CON_WHEEL] = 1;
     }
+    if (d->table) {
+        /* No flow and no stator of its own, held for good; with a lag, its torques start at
+         * the table's steady values. */
+        x[ATD_V_Q] = 0.0;
+        m->active[ATD_CON_STATOR] = 1;
+        m->active[ATD_CON_FLOW] = 1;
+    }
     if (apply_gear(d) != 0) {
         return atd_ctx_error(d->ctx, ATD_ERR_MODEL, "driveline: singular initial equations");
     }
     double v[ATD_V_MAX];
     atd_mech_physical(m, x, v);
+    if (d->has_lag) {
+        atd_converter_table_eval(&d->s.converter_model.table, v[ATD_V_P], v[ATD_V_T],
+                                 &x[d->ix_lag], &x[d->ix_lag + 1]);
+    }
     d->kinetic0_J = atd_mech_kinetic_energy(m, v);
     return ATD_OK;
 }

@@ -150,6 +150,19 @@ int atd_driveline_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a)
         d->x_nominal[d->ix_oil_pump] = 1000.0;
         d->state_names[d->ix_oil_pump] = "oil_pump_loss_J";
     }
+    /* The table converter: no flow and no stator of its own (mech.h); with a lag, its two
+     * torques are states. */
+    d->table = s->converter_model.kind == ATD_CONVERTER_TABLE;
+    d->mech.no_fluid = d->table;
+    d->has_lag = d->table && s->converter_model.lag_s > 0.0;
+    d->ix_lag = -1;
+    if (d->has_lag) {
+        d->ix_lag = (int)d->nx;
+        d->nx += 2;
+        d->x_nominal[d->ix_lag] = d->x_nominal[d->ix_lag + 1] = 100.0;
+        d->state_names[d->ix_lag] = "converter_pump_torque_Nm";
+        d->state_names[d->ix_lag + 1] = "converter_turbine_torque_Nm";
+    }
     a->impl = d;
     a->destroy = dl_destroy;
     a->host = &d->host;

@@ -79,10 +79,12 @@ enum {
     X(RESIDUAL, "energy_residual_J", "J", "engine work minus all terms")
 
 /* The states a driveline has beyond DL_NX, appended in this order when present: the
- * driver's integrator (with a speed trace) and the work against gravity (with a grade). A
+ * driver's integrator (with a speed trace), the work against gravity (with a grade), the
+ * accessory and oil-pump work (with those losses) and the lagged pump and turbine torques
+ * (the table converter with a lag). A
  * driveline without them has exactly the states, and the results bit for bit, of one
  * without the driver and grade. */
-#define DL_NX_MAX (DL_NX + 4)
+#define DL_NX_MAX (DL_NX + 6)
 
 /* The outputs a driveline with a driver has after DL_OUTPUTS. */
 #define DL_DRIVER_OUTPUTS(X)                                                               \
@@ -123,12 +125,16 @@ typedef struct dl_eval {
     double gravity_N;         /* m g sin(atan(grade)), along the road, backwards uphill */
     double accessory_Nm;      /* accessory load on the crank */
     double oil_pump_Nm;       /* transmission oil-pump drag on the pump side */
+    double lag_Nm[2];         /* table converter with a lag: the lagged pump and turbine
+                               * torques (its states) */
+    double dlag_Nm_s[2];      /* their rates */
 } dl_eval;
 
 /* The states other than the mechanics and the engine that an evaluation depends on. */
 typedef struct dl_aux {
     double distance_m;
     double integral_N;
+    double lag_Nm[2]; /* the table converter's lagged torques (0 without the lag) */
 } dl_aux;
 
 /* The evaluations at the last two (t, x) that derivatives, indicators or outputs were asked
@@ -161,6 +167,9 @@ typedef struct driveline {
     int ix_driver, ix_grade; /* their state indices (-1: none) */
     int has_losses;         /* accessory load or oil-pump drag not zero: their two work states */
     int ix_accessory, ix_oil_pump; /* their state indices (-1: none) */
+    int table;              /* the table converter (converter_model.kind TABLE) */
+    int has_lag;            /* the table converter with a lag: its two torque states */
+    int ix_lag;             /* the first of them (-1: none) */
     double x_nominal[DL_NX_MAX];
     const char *state_names[DL_NX_MAX];
     /* Discrete state. */
@@ -193,7 +202,9 @@ extern const atd_input_info atd_dl_input_info[DL_NU];
 /* The states beyond the mechanics and the engine that an evaluation reads. */
 static inline dl_aux aux_of(const driveline *d, const double *x)
 {
-    return (dl_aux){x[DX_DIST], d->has_driver ? x[d->ix_driver] : 0.0};
+    return (dl_aux){x[DX_DIST],
+                    d->has_driver ? x[d->ix_driver] : 0.0,
+                    {d->has_lag ? x[d->ix_lag] : 0.0, d->has_lag ? x[d->ix_lag + 1] : 0.0}};
 }
 
 /* The memo of the last two evaluations (driveline_memo.c): the slot that holds (t, x) or

@@ -29,7 +29,8 @@ dl_memo *dl_memo_find(driveline *d, double t, const double *x)
     for (int k = 0; k < 2; k++) {
         dl_memo *m = &d->memo[k];
         if (m->valid && m->t == t && dl_same_bits(m->x, x, DX_E_ENGINE) &&
-            dl_same_bits(&m->aux.integral_N, &aux.integral_N, 1)) {
+            dl_same_bits(&m->aux.integral_N, &aux.integral_N, 1) &&
+            dl_same_bits(m->aux.lag_Nm, aux.lag_Nm, 2)) {
             return m;
         }
     }

@@ -61,6 +61,10 @@ typedef struct atd_mech {
                                      * this phase (the clutch torque drove the slip away from
                                      * zero there); the slip's sign is round-off since, and its
                                      * acceleration is watched (coupling.h, g[LOCK_B]) */
+    int no_fluid;                   /* the table converter (converter_table.h): no torus flow
+                                     * and no stator of its own; the flow is stuck and the
+                                     * stator held for good, and their rules and indicators
+                                     * are off (coupling.h) */
     double gear_ratio;              /* overall ratio G = GR_i * FD while in gear */
     double gear_eff;                /* eta (driving) or 1/eta (coasting) while in gear */
     double gear_eff_drive;          /* eta of the engaged gear (the driving value) */

@@ -306,6 +306,10 @@ int atd_scenario_defaults(atd_ctx *ctx, atd_scenario *s, atd_scenario_kind kind)
     s->driveline.start = ATD_DRIVELINE_START_IDLE_DRIVE;
     s->driveline.initial_speed_m_s = 0.0;
     s->driveline.grade_over_distance = 0;
+    s->converter_model.kind = ATD_CONVERTER_DYNAMIC;
+    s->converter_model.lag_s = 0.0;
+    s->converter_model.table_path[0] = '\0';
+    s->converter_model.table.n = 0;
     if (atd_profile_set_constant(&s->rig.pump_torque_Nm, 100.0) != ATD_OK ||
         atd_profile_set_constant(&s->driveline.throttle_deg, 0.0) != ATD_OK ||
         atd_profile_set_constant(&s->driveline.brake_Nm, 0.0) != ATD_OK ||
@@ -504,6 +508,40 @@ static int check_components(const vctx *v, const atd_scenario *s)
         }
     }
     return ATD_OK;
+}
+
+/* The converter model (converter.model, .table, .lag_s): the dynamic one, or a table
+ * (atd_converter_table_check) with a lag in range, in a driveline only. */
+static int check_converter_model(const vctx *v, const atd_scenario *s)
+{
+    const atd_converter_model *cm = &s->converter_model;
+    if (cm->kind == ATD_CONVERTER_DYNAMIC) {
+        return ATD_OK;
+    }
+    if (cm->kind != ATD_CONVERTER_TABLE) {
+        return fail(v, ATD_ERR_INVALID, "converter.model", "converter",
+                    " = %d: not a converter model; allowed ATD_CONVERTER_DYNAMIC (\"dynamic\") "
+                    "or ATD_CONVERTER_TABLE (\"table\")", (int)cm->kind);
+    }
+    if (s->kind == ATD_SCENARIO_RIG) {
+        return fail(v, ATD_ERR_INVALID, "converter.model", "converter",
+                    " = \"table\": the table converter model is a driveline's; a rig scenario "
+                    "uses the dynamic converter (remove converter.model or set kind = "
+                    "\"driveline\")");
+    }
+    if (!(cm->lag_s >= 0.0 && cm->lag_s <= ATD_CONVERTER_TABLE_MAX_LAG_S)) {
+        return fail(v, ATD_ERR_RANGE, "converter.lag_s", "converter",
+                    " = %.9g s: allowed [0, %g] s (0: no lag)", cm->lag_s,
+                    ATD_CONVERTER_TABLE_MAX_LAG_S);
+    }
+    int rc = atd_converter_table_check(v->ctx, &cm->table, NULL);
+    if (rc != ATD_OK) {
+        char where[WHERE_LEN], spelled[KEY_LEN];
+        place(v, "converter.table", "converter", where, sizeof where, spelled, sizeof spelled);
+        atd_ctx_prefix(v->ctx, "%s%s%s%s%s: ", where, spelled, cm->table_path[0] ? " = \"" : "",
+                       cm->table_path, cm->table_path[0] ? "\"" : "");
+    }
+    return rc;
 }
 
 /* The name a choice profile gives value, or NULL. */
@@ -764,6 +802,9 @@ int atd_scenario_validate_at(atd_ctx *ctx, const atd_scenario *s,
     }
     if (rc == ATD_OK) {
         rc = check_components(&v, s);
+    }
+    if (rc == ATD_OK) {
+        rc = check_converter_model(&v, s);
     }
     if (rc == ATD_OK) {
         rc = s->kind == ATD_SCENARIO_RIG ? check_rig(&v, s) : check_driveline(&v, s);
