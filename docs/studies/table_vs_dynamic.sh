@@ -1,0 +1,136 @@
+#!/bin/sh
+# The study of docs/studies/table-vs-dynamic.md: the paper's driveline scenarios with the
+# dynamic converter and with the table converter made from the dynamic converter's own
+# steady characteristic (`atdrive map --export csv`, SR 0 to 2 in steps of 0.005), without a
+# lag, with a lag of 0.02 s and with one of 0.1 s (the stand's turbine-torque time constant,
+# docs/converter-workbench.md), compared on the 10 ms output grid.
+#
+# usage: docs/studies/table_vs_dynamic.sh ATDRIVE OUTDIR
+#   ATDRIVE  the built atdrive (build/atdrive)
+#   OUTDIR   where the table, the scenarios, the runs and the results go (created)
+#
+# OUTDIR/table_vs_dynamic.csv: one row a value, columns scenario, variant (table_lag0,
+# table_lag0.02, table_lag0.1, or dynamic for its own values), metric, value. Metrics:
+#   QTY_max, QTY_rms over the whole run and QTY_max_W, QTY_rms_W over the scenario's
+#   windows W = transient and settled (below), of the difference table - dynamic of QTY =
+#   engine_speed_rpm, turbine_speed_rpm, engine_torque_Nm, turbine_torque_Nm (the converter
+#   with the lock-up clutch), vehicle_speed_kmh;
+#   final_QTY (the value at the end, the variant's own) for vehicle_speed_kmh, fuel_used_kg,
+#   fluid_loss_J, slip_loss_J, engine_work_J, distance_m, energy_residual_J, and
+#   fuel_diff_pct, fluid_loss_diff_pct (to the dynamic run);
+#   lock1_s, lock2_s (the first two lock-ups), shift1_s .. shift3_s (gear changes),
+#   coast_s (the first time after 24 s that the pump torque turns negative: engine braking
+#   through the converter), min_pump_torque_Nm (after 24 s).
+set -eu
+
+if [ $# -ne 2 ]; then
+    echo "usage: $0 ATDRIVE OUTDIR" >&2
+    exit 2
+fi
+bin=$1
+out=$2
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(cd "$here/../.." && pwd)
+if [ ! -x "$bin" ]; then
+    echo "$0: $bin: not an executable" >&2
+    exit 2
+fi
+mkdir -p "$out/runs"
+"$bin" map --export csv --sr-max 2 --sr-step 0.005 --out "$out/crv_table.csv"
+
+# variant SCENARIO NAME [LAG]: the paper's scenario file with absolute parameter paths and,
+# with LAG, the table converter.
+variant() {
+    f=$out/$2_$1.cfg
+    sed -e "s|\"\.\./params/|\"$root/params/|" -e "s|^name = \"$1\"|name = \"$2_$1\"|" \
+        "$root/scenarios/$1.cfg" > "$f"
+    if [ $# -ge 3 ]; then
+        printf 'converter = { model = "table"; table = "crv_table.csv"; lag_s = %s; };\n' "$3" >> "$f"
+    fi
+    "$bin" run "$f" --out "$out/runs" --quiet
+}
+
+# compare SCENARIO VARIANT T0 T1 S0 S1: the metrics of OUTDIR/runs/VARIANT_SCENARIO.csv
+# against the dynamic run, with the transient window [T0, T1] and the settled one [S0, S1].
+compare() {
+    awk -F, -v sc="$1" -v va="$2" -v t0="$3" -v t1="$4" -v s0="$5" -v s1="$6" '
+    function grid(t,  k) { k = t * 100; return (k - int(k + 0.5) < 1e-7 && int(k + 0.5) - k < 1e-7) ? int(k + 0.5) : -1 }
+    function abs(x) { return x < 0 ? -x : x }
+    FNR == 1 { file++; for (i = 1; i <= NF; i++) col[file, $i] = i; next }
+    {
+        t = $(col[file, "time_s"])
+        k = grid(t)
+        for (q = 1; q <= nq; q++) {
+            x = $(col[file, qty[q]]) * scale[q]
+            if (k >= 0) v[file, q, k] = x
+        }
+        if (k >= 0) { tk[k] = t; if (k > kmax) kmax = k }
+        for (f = 1; f <= nf; f++) last[file, f] = $(col[file, fin[f]])
+        ls = $(col[file, "lockup_state"]); g = $(col[file, "gear"]); tp = $(col[file, "pump_torque_Nm"])
+        if (ls == 2 && prev_ls[file] != 2 && nlock[file] < 2) lock[file, ++nlock[file]] = t
+        if (FNR > 2 && g != prev_g[file] && nshift[file] < 3) shift[file, ++nshift[file]] = t
+        if (t > 24 && tp < 0 && !(file in coast)) coast[file] = t
+        if (t > 24 && (!((file) in minp) || tp < minp[file])) minp[file] = tp
+        prev_ls[file] = ls; prev_g[file] = g
+    }
+    BEGIN {
+        nq = split("engine_speed_rpm turbine_speed_rad_s engine_torque_Nm turbine_torque_Nm vehicle_speed_kmh", qty, " ")
+        split("engine_speed_rpm turbine_speed_rpm engine_torque_Nm turbine_torque_Nm vehicle_speed_kmh", qname, " ")
+        for (q = 1; q <= nq; q++) scale[q] = 1
+        scale[2] = 30 / 3.14159265358979323846
+        nf = split("vehicle_speed_kmh fuel_used_kg fluid_loss_J slip_loss_J engine_work_J distance_m energy_residual_J", fin, " ")
+        split("all transient settled", wname, " ")
+        kmax = -1
+    }
+    END {
+        for (q = 1; q <= nq; q++) {
+            for (w = 1; w <= 3; w++) { mx[w] = 0; ss[w] = 0; n[w] = 0 }
+            for (k = 0; k <= kmax; k++) {
+                if (!((1, q, k) in v) || !((2, q, k) in v)) continue
+                d = v[2, q, k] - v[1, q, k]
+                for (w = 1; w <= 3; w++) {
+                    if (w == 2 && (tk[k] < t0 - 1e-9 || tk[k] > t1 + 1e-9)) continue
+                    if (w == 3 && (tk[k] < s0 - 1e-9 || tk[k] > s1 + 1e-9)) continue
+                    if (abs(d) > mx[w]) mx[w] = abs(d)
+                    ss[w] += d * d; n[w]++
+                }
+            }
+            for (w = 1; w <= 3; w++) {
+                sfx = w == 1 ? "" : "_" wname[w]
+                printf "%s,%s,%s_max%s,%.6g\n", sc, va, qname[q], sfx, mx[w]
+                printf "%s,%s,%s_rms%s,%.6g\n", sc, va, qname[q], sfx, n[w] ? sqrt(ss[w] / n[w]) : 0
+            }
+        }
+        for (file = 1; file <= 2; file++) {
+            name = file == 1 ? "dynamic" : va
+            if (file == 1 && va != "table_lag0") continue
+            for (f = 1; f <= nf; f++) printf "%s,%s,final_%s,%.9g\n", sc, name, fin[f], last[file, f]
+            for (i = 1; i <= 2; i++) printf "%s,%s,lock%d_s,%s\n", sc, name, i, (file, i) in lock ? sprintf("%.4f", lock[file, i]) : ""
+            for (i = 1; i <= 3; i++) printf "%s,%s,shift%d_s,%s\n", sc, name, i, (file, i) in shift ? sprintf("%.4f", shift[file, i]) : ""
+            printf "%s,%s,coast_s,%s\n", sc, name, (file in coast) ? sprintf("%.4f", coast[file]) : ""
+            printf "%s,%s,min_pump_torque_Nm,%s\n", sc, name, (file in minp) ? sprintf("%.4f", minp[file]) : ""
+        }
+        printf "%s,%s,fuel_diff_pct,%.4f\n", sc, va, 100 * (last[2, 2] - last[1, 2]) / last[1, 2]
+        printf "%s,%s,fluid_loss_diff_pct,%.4f\n", sc, va, 100 * (last[2, 3] - last[1, 3]) / last[1, 3]
+    }' "$out/runs/dynamic_$1.csv" "$out/runs/$2_$1.csv"
+}
+
+csv=$out/table_vs_dynamic.csv
+echo "scenario,variant,metric,value" > "$csv.tmp"
+# scenario, transient window, settled window [s]
+while read -r sc t0 t1 s0 s1; do
+    variant "$sc" dynamic
+    variant "$sc" table_lag0 0
+    variant "$sc" table_lag0.02 0.02
+    variant "$sc" table_lag0.1 0.1
+    for va in table_lag0 table_lag0.02 table_lag0.1; do
+        compare "$sc" "$va" "$t0" "$t1" "$s0" "$s1" >> "$csv.tmp"
+    done
+done <<EOF
+fig07_accel_lockup 0 5 27 30
+fig07_accel_no_lockup 0 5 25 30
+fig11_engine_braking 24 27 40 50
+fig11_neutral_coast 24 27 40 50
+EOF
+mv "$csv.tmp" "$csv"
+echo "$csv"
