@@ -59,8 +59,10 @@ typedef struct atd_converter_model {
 } atd_converter_model;
 
 /** Checks a table: 2..MAX_ROWS rows, every value finite, speed ratios strictly increasing
- *  within [-1, 10] and covering [0, 1], torque ratios >= 0, and no row that creates energy
- *  (SR*TR <= 1 where the pump torque is > 0, SR*TR >= 1 where it is < 0). The message names
+ *  within [-1, 10] and covering [0, 1], torque ratios >= 0, and a loss K* (1 - SR*TR) >= 0
+ *  everywhere: at every row (SR*TR <= 1 where the pump torque is > 0, >= 1 where it is < 0),
+ *  between the rows (exactly: at the roots of K* and of 1 - SR*TR on each segment), and beyond
+ *  the last row (no pump torque > 0 there with a torque ratio > 0). The message names
  *  the row (1-based) and the value; *bad_row (may be NULL) gets that row, 0 when the fault is
  *  the table's as a whole (its size, its range). ATD_OK or ATD_ERR_RANGE. */
 ATD_API int atd_converter_table_check(atd_ctx *ctx, const atd_converter_table *t,

@@ -22,6 +22,58 @@
 #include "atdrive/converter_table.h"
 #include "atdrive/status.h"
 
+/* The loss P/w_p^2 = K*(1 - SR TR) at the weight f of the segment from row i to row i + 1. */
+static double segment_loss(const atd_converter_table *t, size_t i, double f)
+{
+    double sr = t->speed_ratio[i] + f * (t->speed_ratio[i + 1] - t->speed_ratio[i]);
+    double c = t->torque_coeff[i] + f * (t->torque_coeff[i + 1] - t->torque_coeff[i]);
+    double tr = t->torque_ratio[i] + f * (t->torque_ratio[i + 1] - t->torque_ratio[i]);
+    return c * (1.0 - sr * tr);
+}
+
+/* Whether the loss is >= 0 all along the segment from row i to row i + 1, where both rows
+ * have a loss >= 0. K* is linear in the weight f and 1 - SR TR quadratic, so the loss changes
+ * sign only at their roots: it is tested between each two of them. A loss below zero by
+ * round-off (1e-12 of the torque coefficient) is none. */
+static int segment_passive(const atd_converter_table *t, size_t i)
+{
+    double s0 = t->speed_ratio[i], ds = t->speed_ratio[i + 1] - s0;
+    double r0 = t->torque_ratio[i], dr = t->torque_ratio[i + 1] - r0;
+    double c0 = t->torque_coeff[i], c1 = t->torque_coeff[i + 1];
+    double f[6] = {0.0, 1.0};
+    size_t n = 2;
+    if (c0 != c1) {
+        f[n++] = c0 / (c0 - c1);
+    }
+    /* 1 - SR TR = a f^2 + b f + c. */
+    double a = -ds * dr, b = -(s0 * dr + ds * r0), c = 1.0 - s0 * r0;
+    if (a != 0.0) {
+        double disc = b * b - 4.0 * a * c;
+        if (disc >= 0.0) {
+            f[n++] = (-b - sqrt(disc)) / (2.0 * a);
+            f[n++] = (-b + sqrt(disc)) / (2.0 * a);
+        }
+    } else if (b != 0.0) {
+        f[n++] = -c / b;
+    }
+    /* Sorted, inside [0, 1]. */
+    for (size_t k = 0; k < n; k++) {
+        f[k] = fmin(1.0, fmax(0.0, f[k]));
+        for (size_t j = k; j > 0 && f[j] < f[j - 1]; j--) {
+            double x = f[j];
+            f[j] = f[j - 1];
+            f[j - 1] = x;
+        }
+    }
+    double scale = fmax(fabs(c0), fabs(c1));
+    for (size_t k = 0; k + 1 < n; k++) {
+        if (f[k + 1] > f[k] && segment_loss(t, i, 0.5 * (f[k] + f[k + 1])) < -1e-12 * scale) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 int atd_converter_table_check(atd_ctx *ctx, const atd_converter_table *t, size_t *bad_row)
 {
     if (bad_row != NULL) {
@@ -70,6 +122,36 @@ int atd_converter_table_check(atd_ctx *ctx, const atd_converter_table *t, size_t
                                  "coast (pump torque < 0)",
                                  row, sr, sr * tr, c > 0.0 ? "> 0 (drive)" : "< 0 (coast)");
         }
+    }
+    for (size_t i = 0; i + 1 < t->n; i++) {
+        if (!segment_passive(t, i)) {
+            if (bad_row != NULL) {
+                *bad_row = i + 2;
+            }
+            return atd_ctx_error(ctx, ATD_ERR_RANGE,
+                                 "converter table rows %zu to %zu (SR %.9g to %.9g): between "
+                                 "them the interpolated pump torque and SR*TR make the converter "
+                                 "deliver more power than it takes (K* (1 - SR*TR) < 0); add a "
+                                 "row between them, or give the rows torques and torque ratios "
+                                 "that pass the coupling point together",
+                                 i + 1, i + 2, t->speed_ratio[i], t->speed_ratio[i + 1]);
+        }
+    }
+    /* Beyond the last row the table holds that row's K* and TR: a pump torque > 0 there would
+     * meet SR*TR > 1 once SR exceeds 1/TR. (Below the first row, at SR <= 0, 1 - SR*TR only
+     * grows, and the first row's loss is >= 0.) */
+    size_t last = t->n - 1;
+    if (t->torque_coeff[last] > 0.0 && t->torque_ratio[last] > 0.0) {
+        if (bad_row != NULL) {
+            *bad_row = t->n;
+        }
+        return atd_ctx_error(ctx, ATD_ERR_RANGE,
+                             "converter table row %zu (SR %.9g, the last): the pump torque is "
+                             "> 0 there, and the table keeps the last row's values beyond it, "
+                             "where SR*TR exceeds 1 and the converter would deliver more power "
+                             "than it takes; add coast rows (SR > 1, pump torque < 0, as "
+                             "`atdrive map --sr-max 2` writes them) or end the table with a "
+                             "row that transmits no torque", t->n, t->speed_ratio[last]);
     }
     if (bad_row != NULL) {
         *bad_row = 0;

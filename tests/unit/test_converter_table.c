@@ -246,10 +246,22 @@ static void test_files(atd_ctx *ctx)
                 "not a number");
     expect_load(ctx, "tr_empty", HEAD_K "0,,144\n1,1,300\n", ATD_ERR_PARSE, ":2:",
                 "torque_ratio is empty");
-    expect_load(ctx, "short", HEAD_K "0.2,2,144\n1,1,300\n", ATD_ERR_RANGE, "cover", NULL);
+    expect_load(ctx, "short", HEAD_K "0.2,2,144\n0.6,1.2,200\n0.7,1,\n", ATD_ERR_RANGE, "cover",
+                NULL);
     expect_load(ctx, "creates_energy", HEAD_K "0,2,144\n0.9,1.2,200\n1,1,300\n", ATD_ERR_RANGE,
                 ":3:", "SR*TR");
     expect_load(ctx, "cells", HEAD_K "0,2,144\n0.5,1.5\n", ATD_ERR_PARSE, ":3:", "cells");
+    /* Drive rows only, torque at the last one: beyond it SR*TR > 1 (ADVISOR's 4L60E file). */
+    char adv[512];
+    snprintf(adv, sizeof adv, "%s/data/converters/gm_4l60e_drive.csv", ATD_SOURCE_DIR);
+    ATD_CHECK_STATUS(atd_converter_table_load(ctx, adv, &t), ATD_ERR_RANGE);
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "gm_4l60e_drive.csv:30:"));
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "add coast rows"));
+    printf("4L60E drive rows: %s\n", atd_ctx_message(ctx));
+    /* Passive at both rows, not between them: TR 1 from the coupling (SR 1, K* > 0) to a row
+     * without torque at SR 1.1 puts SR*TR > 1 under a pump torque > 0. */
+    expect_load(ctx, "between", HEAD_K "0,2,144\n1,1,300\n1.1,1,\n1.3,1,300\n", ATD_ERR_RANGE,
+                ":4:", "between");
 }
 
 /* A scenario file with the given converter group. */
