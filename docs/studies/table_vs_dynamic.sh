@@ -21,6 +21,9 @@
 #   lock1_s, lock2_s (the first two lock-ups), shift1_s .. shift3_s (gear changes),
 #   coast_s (the first time after 24 s that the pump torque turns negative: engine braking
 #   through the converter), min_pump_torque_Nm (after 24 s).
+# And for the drive cycles UDDS, HWFET, US06 and WLTC 3b (scenario cycle_NAME, the driver
+# following the trace), final_QTY of fuel_used_kg, fluid_loss_J, slip_loss_J, engine_work_J,
+# distance_m for dynamic and table_lag0, and fuel_diff_pct, fluid_loss_diff_pct.
 set -eu
 
 if [ $# -ne 2 ]; then
@@ -132,5 +135,29 @@ fig07_accel_no_lockup 0 5 25 30
 fig11_engine_braking 24 27 40 50
 fig11_neutral_coast 24 27 40 50
 EOF
+# The drive cycles (the driver follows the trace; the paper's car and schedule): fuel and
+# losses over the whole cycle, dynamic against the table without a lag.
+for cy in udds hwfet us06 wltc_3b; do
+    for va in dynamic table_lag0; do
+        f=$out/${va}_cycle_$cy.cfg
+        printf 'name = "%s_cycle_%s";\nkind = "driveline";\noutput_interval_s = 0.1;\ndriveline = { cycle = "%s/cycles/%s.csv"; };\n' \
+            "$va" "$cy" "$root" "$cy" > "$f"
+        if [ "$va" = table_lag0 ]; then
+            printf 'converter = { model = "table"; table = "crv_table.csv"; };\n' >> "$f"
+        fi
+        "$bin" run "$f" --out "$out/runs" --quiet
+    done
+    awk -F, -v sc="cycle_$cy" '
+    FNR == 1 { file++; for (i = 1; i <= NF; i++) col[file, $i] = i; next }
+    { for (k = 1; k <= nk; k++) last[file, k] = $(col[file, key[k]]) }
+    BEGIN { nk = split("fuel_used_kg fluid_loss_J slip_loss_J engine_work_J distance_m", key, " ") }
+    END {
+        for (file = 1; file <= 2; file++)
+            for (k = 1; k <= nk; k++)
+                printf "%s,%s,final_%s,%.9g\n", sc, file == 1 ? "dynamic" : "table_lag0", key[k], last[file, k]
+        printf "%s,table_lag0,fuel_diff_pct,%.4f\n", sc, 100 * (last[2, 1] - last[1, 1]) / last[1, 1]
+        printf "%s,table_lag0,fluid_loss_diff_pct,%.4f\n", sc, 100 * (last[2, 2] - last[1, 2]) / last[1, 2]
+    }' "$out/runs/dynamic_cycle_$cy.csv" "$out/runs/table_lag0_cycle_$cy.csv" >> "$csv.tmp"
+done
 mv "$csv.tmp" "$csv"
 echo "$csv"

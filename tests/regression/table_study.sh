@@ -48,6 +48,12 @@ for sc in fig07_accel_lockup fig07_accel_no_lockup fig11_engine_braking fig11_ne
     claim "$sc fluid loss below the dynamic's" "$(v $sc table_lag0 fluid_loss_diff_pct)" 0
     claim "$sc fluid loss within 3 %" -3 "$(v $sc table_lag0 fluid_loss_diff_pct)"
 done
+# Over the drive cycles: fuel within 0.1 %, the fluid loss lower.
+for cy in udds hwfet us06 wltc_3b; do
+    f=$(v cycle_$cy table_lag0 fuel_diff_pct)
+    claim "cycle $cy fuel" "$(awk -v a="$f" 'BEGIN { print a < 0 ? -a : a }')" 0.1
+    claim "cycle $cy fluid loss below the dynamic's" "$(v cycle_$cy table_lag0 fluid_loss_diff_pct)" 0
+done
 # The tip-out into engine braking: tens of rpm and of N m apart; the pump torque turns
 # negative (engine braking through the converter) more than 0.1 s before the dynamic model's
 # flow has reversed.
