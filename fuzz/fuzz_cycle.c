@@ -2,7 +2,8 @@
  * line table (input.cfg) and as a list of speeds named by its unit (input_kmh.txt), with a
  * phase table beside the second made of the same bytes; a cycle that loads is validated,
  * sampled and measured against itself (the EPA band, SAE J2951) and applied to a scenario.
- * Any crash, leak or sanitizer report is a finding. */
+ * The first is also loaded as a converter table and evaluated. Any crash, leak or sanitizer
+ * report is a finding. */
 #define _POSIX_C_SOURCE 200809L
 
 #include <stdlib.h>
@@ -54,6 +55,20 @@ static void exercise(atd_ctx *ctx, const char *path)
     atd_cycle_destroy(c);
 }
 
+/* The same bytes as a converter table (a CSV with units in its header, like a cycle file);
+ * one that loads is evaluated across and beyond its speed ratios. */
+static void exercise_table(atd_ctx *ctx, const char *path)
+{
+    static atd_converter_table t;
+    if (atd_converter_table_load(ctx, path, &t) != ATD_OK) {
+        return;
+    }
+    for (int k = -20; k <= 120; k++) {
+        double tp, tt;
+        atd_converter_table_eval(&t, 100.0, (double)k, &tp, &tt);
+    }
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     static char list[160], phases[160];
@@ -71,6 +86,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     exercise(ctx, dir.input);
     exercise(ctx, list);
+    exercise_table(ctx, dir.input);
     atd_ctx_destroy(ctx);
     unlink(list);
     unlink(phases);

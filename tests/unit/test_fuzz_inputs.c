@@ -1,6 +1,6 @@
 /* Regression test for the fuzzers' findings: every input recorded in tests/fuzz/<harness>/ is
- * loaded as the harness would load it (checked as a file, loaded as a scenario and as a
- * parameter file of each component). It must give a status, and a failure must come with a
+ * loaded as the harness would load it (checked as a file, loaded as a scenario, as a
+ * parameter file of each component and as a converter table). It must give a status, and a failure must come with a
  * message naming the file. In the sanitizer build a crash, a leak of ours or undefined
  * behaviour fails the test. */
 #define _XOPEN_SOURCE 700
@@ -44,6 +44,8 @@ static void load_every_way(atd_ctx *ctx, const char *path)
     atd_gearbox_params_default(&gb);
     check_failure_names_file(ctx, atd_params_load(ctx, path, atd_gearbox_param_table(), &gb),
                              path);
+    static atd_converter_table table;
+    check_failure_names_file(ctx, atd_converter_table_load(ctx, path, &table), path);
 }
 
 int main(void)
