@@ -2,8 +2,9 @@
  * rows it gives the table exactly (and the dynamic model's steady point the table was made
  * from), linearly between them; in the paper's driveline runs the converter torques of every
  * row are the table's at the row's speeds (without lag), the energy audit closes with and
- * without lag, the lock-up clutch locks it (SR exactly 1), engine braking runs on the coast
- * rows; a bad table file or converter group is refused with file, line and value. */
+ * without lag, the lock-up clutch locks it (SR exactly 1; also in the clutch's hard cases of
+ * tests/scenarios), engine braking runs on the coast rows; a bad table file or converter group
+ * is refused with file, line and value. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -174,6 +175,59 @@ static void test_runs(atd_ctx *ctx)
     }
 }
 
+/* The lock-up clutch's hard cases with the table converter: a weak clutch that breaks away
+ * and locks again, a clutch that slips while coasting, a neutral rev-up, braking while
+ * locked (tests/scenarios/regress_*.cfg, found with the dynamic converter), with and without
+ * a lag: each run reaches its end with its audit closed, SR exactly 1 while locked and a slip
+ * loss that never falls. */
+static void test_lockup_cases(atd_ctx *ctx)
+{
+    static const char *const files[] = {"regress_breakaway_driveline.cfg",
+                                        "regress_slip_coast.cfg", "regress_neutral_revup.cfg",
+                                        "regress_brake_locked.cfg"};
+    for (size_t f = 0; f < 4; f++) {
+        for (int lag = 0; lag < 2; lag++) {
+            char path[1024];
+            snprintf(path, sizeof path, "%s/tests/scenarios/%s", ATD_SOURCE_DIR, files[f]);
+            atd_scenario *s = atd_scenario_load(ctx, path);
+            ATD_CHECK(s != NULL);
+            if (s == NULL) {
+                fprintf(stderr, "%s\n", atd_ctx_message(ctx));
+                continue;
+            }
+            s->converter_model.kind = ATD_CONVERTER_TABLE;
+            s->converter_model.lag_s = lag ? 0.05 : 0.0;
+            crv_table(&s->converter_model.table);
+            rows r = {.skind = ATD_SCENARIO_DRIVELINE};
+            atd_run_result res;
+            int rc = atd_run_scenario(ctx, s, rows_collect, &r, &res);
+            ATD_CHECK_STATUS(rc, ATD_OK);
+            if (rc != ATD_OK) {
+                fprintf(stderr, "%s: %s\n", files[f], atd_ctx_message(ctx));
+            }
+            double rel = fabs(res.audit.residual_J) / atd_audit_scale(&res.audit);
+            int locked = 0, slip_falls = 0;
+            double slip_prev = 0.0;
+            for (size_t i = 0; i < r.n; i++) {
+                if (rows_at(&r, i, "lockup_state") == 2.0) {
+                    locked++;
+                    ATD_CHECK(rows_at(&r, i, "speed_ratio") == 1.0);
+                }
+                double slip = rows_at(&r, i, "slip_loss_J");
+                slip_falls += slip < slip_prev - 1e-9;
+                slip_prev = slip;
+            }
+            printf("%s, table converter, lag %g s: t_end %g s, %d rows locked, residual %.3g\n",
+                   files[f], s->converter_model.lag_s, res.t_end_s, locked, rel);
+            ATD_CHECK(rel <= 1e-5);
+            ATD_CHECK(slip_falls == 0);
+            ATD_CHECK(res.t_end_s == s->t_start_s + s->duration_s);
+            rows_free(&r);
+            atd_scenario_destroy(s);
+        }
+    }
+}
+
 static void write_file(const char *path, const char *text)
 {
     FILE *f = fopen(path, "w");
@@ -320,6 +374,7 @@ int main(void)
     atd_ctx *ctx = atd_ctx_create();
     test_nodes();
     test_runs(ctx);
+    test_lockup_cases(ctx);
     test_files(ctx);
     test_scenario_files(ctx);
     atd_ctx_destroy(ctx);
