@@ -3,7 +3,7 @@
 # dynamic converter and with the table converter made from the dynamic converter's own
 # steady characteristic (`atdrive map --export csv`, SR 0 to 2 in steps of 0.005), without a
 # lag, with a lag of 0.02 s and with one of 0.1 s (the stand's turbine-torque time constant,
-# docs/converter-workbench.md), compared on the 10 ms output grid.
+# docs/converter-workbench.md), compared on the 10 ms output grid (the rig's on 1 ms).
 #
 # usage: docs/studies/table_vs_dynamic.sh ATDRIVE OUTDIR
 #   ATDRIVE  the built atdrive (build/atdrive)
@@ -21,6 +21,7 @@
 #   lock1_s, lock2_s (the first two lock-ups), shift1_s .. shift3_s (gear changes),
 #   coast_s (the first time after 24 s that the pump torque turns negative: engine braking
 #   through the converter), min_pump_torque_Nm (after 24 s).
+# For the rig scenarios fig04_rig_lockup and fig04_rig_open the metrics of compare_rig below.
 # And for the drive cycles UDDS, HWFET, US06 and WLTC 3b (scenario cycle_NAME, the driver
 # following the trace), final_QTY of fuel_used_kg, fluid_loss_J, slip_loss_J, engine_work_J,
 # distance_m for dynamic and table_lag0, and fuel_diff_pct, fluid_loss_diff_pct.
@@ -135,6 +136,61 @@ fig07_accel_no_lockup 0 5 25 30
 fig11_engine_braking 24 27 40 50
 fig11_neutral_coast 24 27 40 50
 EOF
+# The rig (paper Figs. 3-5): the lock-up at SR 0.90 and the open converter, on the 1 ms grid.
+# Metrics: pump_speed_rpm_max, _rms and turbine_torque_Nm_max, _rms of the difference; and each
+# variant's trigger_s (the clutch commanded), lock_s (locked), pump_speed_at_lock_rpm,
+# min_torque_ratio (the dip between the command and 0.3 s after locking), final_pump_speed_rpm,
+# final_fluid_loss_J, final_energy_residual_J.
+compare_rig() {
+    awk -F, -v sc="$1" -v va="$2" '
+    function abs(x) { return x < 0 ? -x : x }
+    FNR == 1 { file++; for (i = 1; i <= NF; i++) col[file, $i] = i; next }
+    {
+        t = $(col[file, "time_s"]); k = t * 1000; ki = int(k + 0.5)
+        wp = $(col[file, "pump_speed_rad_s"]) * 30 / 3.14159265358979323846
+        tt = $(col[file, "turbine_torque_Nm"]); ls = $(col[file, "lockup_state"])
+        if (abs(k - ki) < 1e-6) { w[file, ki] = wp; q[file, ki] = tt; if (ki > kmax) kmax = ki }
+        if (ls >= 1 && !((file) in trig)) trig[file] = t
+        if (ls == 2 && !((file) in lock)) { lock[file] = t; wlock[file] = wp }
+        tr = $(col[file, "torque_ratio"])
+        if ((file in trig) && (!(file in lock) || t <= lock[file] + 0.3) && tr != "" && tr != "nan" &&
+            (!(file in mintr) || tr + 0 < mintr[file])) mintr[file] = tr + 0
+        last_w[file] = wp; last_f[file] = $(col[file, "fluid_loss_J"]); last_r[file] = $(col[file, "energy_residual_J"])
+    }
+    END {
+        mw = mq = sw = sq = n = 0
+        for (k = 0; k <= kmax; k++) {
+            if (!((1, k) in w) || !((2, k) in w)) continue
+            d = w[2, k] - w[1, k]; e = q[2, k] - q[1, k]
+            if (abs(d) > mw) mw = abs(d)
+            if (abs(e) > mq) mq = abs(e)
+            sw += d * d; sq += e * e; n++
+        }
+        printf "%s,%s,pump_speed_rpm_max,%.6g\n%s,%s,pump_speed_rpm_rms,%.6g\n", sc, va, mw, sc, va, sqrt(sw / n)
+        printf "%s,%s,turbine_torque_Nm_max,%.6g\n%s,%s,turbine_torque_Nm_rms,%.6g\n", sc, va, mq, sc, va, sqrt(sq / n)
+        for (file = 1; file <= 2; file++) {
+            name = file == 1 ? "dynamic" : va
+            if (file == 1 && va != "table_lag0") continue
+            printf "%s,%s,trigger_s,%s\n", sc, name, (file in trig) ? sprintf("%.4f", trig[file]) : ""
+            printf "%s,%s,lock_s,%s\n", sc, name, (file in lock) ? sprintf("%.4f", lock[file]) : ""
+            printf "%s,%s,pump_speed_at_lock_rpm,%s\n", sc, name, (file in lock) ? sprintf("%.2f", wlock[file]) : ""
+            printf "%s,%s,min_torque_ratio,%s\n", sc, name, (file in mintr) ? sprintf("%.4f", mintr[file]) : ""
+            printf "%s,%s,final_pump_speed_rpm,%.2f\n", sc, name, last_w[file]
+            printf "%s,%s,final_fluid_loss_J,%.6g\n", sc, name, last_f[file]
+            printf "%s,%s,final_energy_residual_J,%.6g\n", sc, name, last_r[file]
+        }
+    }' "$out/runs/dynamic_$1.csv" "$out/runs/$2_$1.csv"
+}
+for sc in fig04_rig_lockup fig04_rig_open; do
+    variant "$sc" dynamic
+    variant "$sc" table_lag0 0
+    variant "$sc" table_lag0.02 0.02
+    variant "$sc" table_lag0.1 0.1
+    for va in table_lag0 table_lag0.02 table_lag0.1; do
+        compare_rig "$sc" "$va" >> "$csv.tmp"
+    done
+done
+
 # The drive cycles (the driver follows the trace; the paper's car and schedule): fuel and
 # losses over the whole cycle, dynamic against the table without a lag.
 for cy in udds hwfet us06 wltc_3b; do

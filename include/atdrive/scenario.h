@@ -132,7 +132,7 @@ typedef struct atd_scenario {
     atd_solver_opts solver;
     atd_converter_params converter;
     /** The converter model (converter.model in files): the dynamic one with the parameters
-     *  above (default), or a table with an optional lag (a driveline only; the table model
+     *  above (default), or a table with an optional lag (driveline or rig; the table model
      *  takes the pump and turbine inertias from converter). */
     atd_converter_model converter_model;
     atd_lockup_params lockup;

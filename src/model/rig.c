@@ -14,7 +14,12 @@
  * The dynamometer applies the load torque L <= 0 while the turbine turns forward (-L while
  * it turns backward: it absorbs). With turbine_brake it holds the turbine at standstill: the
  * hold is a constraint whose reaction must stay within [L, -L]; beyond, the turbine breaks
- * away; it is held again when it comes back to 0. */
+ * away; it is held again when it comes back to 0.
+ *
+ * With the table converter (converter_model TABLE, model.md section 1b) the stator and the flow
+ * are held for good (mech.h no_fluid) and the converter's forces on the pump and turbine rows
+ * are the table's torques; with a lag these are two more states after RIG_NX, the lagged pump
+ * and turbine torques. */
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -26,7 +31,8 @@
 #include "model/coupling.h"
 #include "model/rules.h"
 
-enum { RX_E_IN = 4, RX_E_DYNO = 5, RX_E_FLUID = 6, RX_E_SLIP = 7, RIG_NX = 8 };
+enum { RX_E_IN = 4, RX_E_DYNO = 5, RX_E_FLUID = 6, RX_E_SLIP = 7, RIG_NX = 8, RX_LAG = 8,
+       RIG_NX_MAX = 10 };
 enum { RG_BRAKE_A = ATD_CPL_NG, RG_BRAKE_B, RG_TRIGGER, RIG_NG };
 
 enum {
@@ -79,9 +85,10 @@ static const atd_input_info rig_input_info[RIG_NU] = {
 
 _Static_assert(RIG_NU <= ATD_MAX_INPUTS, "the rig's inputs fit atd_host_state");
 
-static const char *const rig_state_names[RIG_NX] = {
+static const char *const rig_state_names[RIG_NX_MAX] = {
     "pump_speed_rad_s", "turbine_speed_rad_s", "stator_speed_rad_s", "flow_m3_s",
-    "input_work_J", "dyno_work_J", "fluid_loss_J", "slip_loss_J"};
+    "input_work_J", "dyno_work_J", "fluid_loss_J", "slip_loss_J",
+    "converter_pump_torque_Nm", "converter_turbine_torque_Nm"};
 
 typedef struct rig {
     atd_ctx *ctx;
@@ -89,7 +96,12 @@ typedef struct rig {
     atd_host_state host; /* inputs from the host, initialized */
     atd_converter tc;
     atd_mech mech;
-    double x_nominal[RIG_NX];
+    double x_nominal[RIG_NX_MAX];
+    int table;             /* the table converter */
+    int has_lag;           /* with a lag: its two torque states RX_LAG, RX_LAG + 1 */
+    double lag_Nm[2];      /* those states at the point being evaluated (set from x by each
+                            * entry point; constant within an event update) */
+    double dlag_Nm_s[2];   /* their rates, from the last evaluation */
     /* Discrete state. */
     int turbine_dir;       /* +1 / -1 direction while turning */
     int commanded;         /* lock-up clutch commanded */
@@ -104,6 +116,7 @@ typedef struct rig {
      * the modes at one point. */
     int memo_valid, in_update;
     double memo_t, memo_v[ATD_V_Q + 1], memo_dv[ATD_V_MAX], memo_lambda[ATD_CON_COUNT];
+    double memo_lag[2], memo_dlag[2];
     atd_converter_fluid memo_fl;
 } rig;
 
@@ -136,10 +149,39 @@ static double dyno_torque(const rig *r)
     return r->s.rig.turbine_brake ? load * (double)r->turbine_dir : load;
 }
 
-static void rig_forces(const rig *r, double t, const double *v, double *F, atd_converter_fluid *fl)
+/* The table converter's forces (as the driveline's, driveline.c): the table's torques at the
+ * speeds, or the lagged ones with their rates into dlag; the clutch's besides. */
+static void rig_table_forces(const rig *r, const double *v, double clutch_Nm, double *F,
+                             atd_converter_fluid *fl, double *dlag)
+{
+    double pump_Nm, turbine_Nm;
+    atd_converter_table_eval(&r->s.converter_model.table, v[ATD_V_P], v[ATD_V_T], &pump_Nm,
+                             &turbine_Nm);
+    dlag[0] = dlag[1] = 0.0;
+    if (r->has_lag) {
+        double tau = r->s.converter_model.lag_s;
+        dlag[0] = (pump_Nm - r->lag_Nm[0]) / tau;
+        dlag[1] = (turbine_Nm - r->lag_Nm[1]) / tau;
+        pump_Nm = r->lag_Nm[0];
+        turbine_Nm = r->lag_Nm[1];
+    }
+    *fl = (atd_converter_fluid){.tau_p_Nm = pump_Nm, .tau_t_Nm = -turbine_Nm,
+                                .loss_power_W = pump_Nm * v[ATD_V_P] - turbine_Nm * v[ATD_V_T]};
+    F[ATD_V_P] = -pump_Nm - clutch_Nm;
+    F[ATD_V_T] = turbine_Nm + clutch_Nm;
+    F[ATD_V_S] = 0.0;
+    F[ATD_V_Q] = 0.0;
+}
+
+static void rig_forces(const rig *r, double t, const double *v, double *F, atd_converter_fluid *fl,
+                       double *dlag)
 {
     double cap = rig_capacity(r, t);
-    atd_cpl_forces(&r->tc, &r->mech, v, atd_cpl_clutch_torque(&r->mech, cap), F, fl);
+    if (r->table) {
+        rig_table_forces(r, v, atd_cpl_clutch_torque(&r->mech, cap), F, fl, dlag);
+    } else {
+        atd_cpl_forces(&r->tc, &r->mech, v, atd_cpl_clutch_torque(&r->mech, cap), F, fl);
+    }
     F[ATD_V_P] += source_torque(r, t);
     F[ATD_V_T] += dyno_torque(r);
 }
@@ -154,7 +196,16 @@ static int memo_holds(const rig *r, double t, const double *v)
             return 0;
         }
     }
-    return 1;
+    return !r->has_lag || (r->lag_Nm[0] == r->memo_lag[0] && r->lag_Nm[1] == r->memo_lag[1]);
+}
+
+/* The lag states of x as the point's (the table converter with a lag). */
+static void rig_take_lag(rig *r, const double *x)
+{
+    if (r->has_lag) {
+        r->lag_Nm[0] = x[RX_LAG];
+        r->lag_Nm[1] = x[RX_LAG + 1];
+    }
 }
 
 /* Accelerations dv and reactions lambda at physical v, and the fluid terms (fl may be NULL). */
@@ -163,10 +214,11 @@ static void rig_eval(rig *r, double t, const double *v, double *dv, double *lamb
 {
     if (!memo_holds(r, t, v)) {
         double F[ATD_V_MAX];
-        rig_forces(r, t, v, F, &r->memo_fl);
+        rig_forces(r, t, v, F, &r->memo_fl, r->memo_dlag);
         atd_mech_solve(&r->mech, F, r->memo_dv, r->memo_lambda);
         r->memo_t = t;
         memcpy(r->memo_v, v, sizeof r->memo_v);
+        memcpy(r->memo_lag, r->lag_Nm, sizeof r->memo_lag);
         r->memo_valid = !r->in_update;
     }
     memcpy(dv, r->memo_dv, sizeof r->memo_dv);
@@ -174,6 +226,7 @@ static void rig_eval(rig *r, double t, const double *v, double *dv, double *lamb
     if (fl != NULL) {
         *fl = r->memo_fl;
     }
+    memcpy(r->dlag_Nm_s, r->memo_dlag, sizeof r->dlag_Nm_s);
 }
 
 static int rig_solve(void *self, double t, const double *v, double *dv, double *lambda)
@@ -188,6 +241,7 @@ static int rig_derivatives(void *self, double t, const double *x, double *dxdt)
     double v[ATD_V_MAX], dv[ATD_V_MAX], lambda[ATD_CON_COUNT];
     atd_converter_fluid fl;
     atd_mech_physical(&r->mech, x, v);
+    rig_take_lag(r, x);
     rig_eval(r, t, v, dv, lambda, &fl);
     for (int i = 0; i < 4; i++) {
         dxdt[i] = atd_mech_dependent(&r->mech, i) ? 0.0 : dv[i];
@@ -198,6 +252,10 @@ static int rig_derivatives(void *self, double t, const double *x, double *dxdt)
     dxdt[RX_E_DYNO] = -dyno_torque(r) * v[ATD_V_T];
     dxdt[RX_E_FLUID] = fl.loss_power_W;
     dxdt[RX_E_SLIP] = atd_cpl_clutch_torque(&r->mech, cap) * (v[ATD_V_P] - v[ATD_V_T]);
+    if (r->has_lag) {
+        dxdt[RX_LAG] = r->dlag_Nm_s[0];
+        dxdt[RX_LAG + 1] = r->dlag_Nm_s[1];
+    }
     return 0;
 }
 
@@ -206,6 +264,7 @@ static int rig_indicators(void *self, double t, const double *x, double *g)
     rig *r = self;
     double v[ATD_V_MAX], dv[ATD_V_MAX], lambda[ATD_CON_COUNT];
     atd_mech_physical(&r->mech, x, v);
+    rig_take_lag(r, x);
     rig_solve(r, t, v, dv, lambda);
     double cap = rig_capacity(r, t);
     atd_cpl_indicators(&r->tc, &r->mech, v, dv, lambda, cap * r->s.lockup.static_factor, g);
@@ -308,8 +367,10 @@ static void rig_describe(void *self, char *buf, size_t len)
     rig *r = self;
     static const char *const lock_names[] = {"open", "slipping", "locked"};
     snprintf(buf, len, "stator %s, flow %s, turbine %s, lock-up %s%s",
-             r->mech.active[ATD_CON_STATOR] ? "held" : "free",
-             r->mech.active[ATD_CON_FLOW] ? "stuck"
+             r->table                         ? "none (table converter)"
+             : r->mech.active[ATD_CON_STATOR] ? "held"
+                                              : "free",
+             r->table ? "none" : r->mech.active[ATD_CON_FLOW] ? "stuck"
              : r->mech.flow == ATD_FLOW_FORWARD ? "forward" : "reverse",
              r->mech.active[ATD_CON_TURBINE] ? "held" : "turning", lock_names[r->mech.lock],
              r->commanded ? " (commanded)" : "");
@@ -332,6 +393,7 @@ static int rig_event_update(void *self, double t, double *x, const int *roots)
     }
     atd_cpl_flags_from_roots(&r->mech, roots, &r->flags);
     int brake_zero = roots != NULL && roots[RG_BRAKE_A] && !r->mech.active[ATD_CON_TURBINE];
+    rig_take_lag(r, x);
     r->memo_valid = 0;
     r->in_update = 1;
     int rc = rig_update_passes(r, t, x, v, brake_zero);
@@ -394,6 +456,7 @@ static int rig_outputs_fn(void *self, double t, const double *x, double *y)
     double v[ATD_V_MAX], dv[ATD_V_MAX], lambda[ATD_CON_COUNT];
     atd_converter_fluid fl;
     atd_mech_physical(&r->mech, x, v);
+    rig_take_lag(r, x);
     rig_eval(r, t, v, dv, lambda, &fl);
     double cap = rig_capacity(r, t);
     atd_cpl_out co;
@@ -417,7 +480,10 @@ static int rig_outputs_fn(void *self, double t, const double *x, double *y)
     y[RY_EFF] = co.speed_ratio * co.torque_ratio;
     y[RY_SHAFT_EFF] = in_power != 0.0 ? -dyno * v[ATD_V_T] / in_power : NAN;
     y[RY_STATOR_HELD] = r->mech.active[ATD_CON_STATOR];
-    y[RY_FLOW_MODE] = r->mech.active[ATD_CON_FLOW] ? 0.0 : (double)r->mech.flow;
+    /* The table converter has no flow: its flow mode is the direction of its pump torque. */
+    y[RY_FLOW_MODE] = r->table ? (fl.tau_p_Nm > 0.0 ? 1.0 : fl.tau_p_Nm < 0.0 ? -1.0 : 0.0)
+                      : r->mech.active[ATD_CON_FLOW] ? 0.0
+                                                     : (double)r->mech.flow;
     y[RY_LOCKUP_STATE] = (double)r->mech.lock;
     y[RY_SRC] = src;
     y[RY_DYNO] = dyno;
@@ -473,7 +539,7 @@ static const atd_model_ops rig_ops = {
 /* The initial state and modes at t0 (rig_initialize). */
 static int rig_start(rig *r, double t0, double *x)
 {
-    memset(x, 0, sizeof(double) * RIG_NX);
+    memset(x, 0, sizeof(double) * (r->has_lag ? RIG_NX_MAX : RIG_NX));
     atd_mech *m = &r->mech;
     for (int k = 0; k < ATD_CON_COUNT; k++) {
         m->active[k] = 0;
@@ -489,8 +555,18 @@ static int rig_start(rig *r, double t0, double *x)
     r->in_update = 0;
     if (r->s.rig.start == ATD_RIG_START_STALL) {
         double tp = source_torque(r, t0);
-        double wp, q;
-        int rc = atd_converter_stall_state(&r->tc, tp, &wp, &q);
+        double wp, q = 0.0;
+        int rc = ATD_OK;
+        if (r->table) {
+            /* T_p = K*(0) w_p^2 at stall. */
+            double c0 = r->s.converter_model.table.torque_coeff[0];
+            rc = tp > 0.0 && c0 > 0.0 && r->s.converter_model.table.speed_ratio[0] == 0.0
+                     ? ATD_OK
+                     : ATD_ERR_NO_STEADY_STATE;
+            wp = rc == ATD_OK ? sqrt(tp / c0) : 0.0;
+        } else {
+            rc = atd_converter_stall_state(&r->tc, tp, &wp, &q);
+        }
         if (rc != ATD_OK) {
             return atd_ctx_error(r->ctx, rc,
                                  "rig: no steady stall state at pump torque %.6g N m (the start "
@@ -514,11 +590,23 @@ static int rig_start(rig *r, double t0, double *x)
             m->active[ATD_CON_TURBINE] = 1;
         }
     }
+    if (r->table) {
+        /* No flow and no stator of its own, held for good; with a lag, its torques start at
+         * the table's steady values. */
+        x[ATD_V_Q] = 0.0;
+        m->flow = ATD_FLOW_FORWARD;
+        m->active[ATD_CON_STATOR] = 1;
+        m->active[ATD_CON_FLOW] = 1;
+    }
     if (atd_mech_factor(m) != 0) {
         return atd_ctx_error(r->ctx, ATD_ERR_MODEL, "rig: singular initial mode equations");
     }
     double v[ATD_V_MAX];
     atd_mech_physical(m, x, v);
+    if (r->has_lag) {
+        atd_converter_table_eval(&r->s.converter_model.table, v[ATD_V_P], v[ATD_V_T],
+                                 &x[RX_LAG], &x[RX_LAG + 1]);
+    }
     r->kinetic0_J = atd_mech_kinetic_energy(m, v);
     return ATD_OK;
 }
@@ -581,8 +669,12 @@ int atd_rig_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a)
     /* Nominal magnitudes for the absolute tolerances (atol times these; model.md section 9):
      * speeds 100 rad/s; flow 0.01 m^3/s, the size of the part-load and reverse flows; energies
      * 1e3 J, so that the energy balance closes to about 1e-3 J per term. */
-    const double nominal[RIG_NX] = {100.0, 100.0, 100.0, 0.01, 1.0e3, 1.0e3, 1.0e3, 1.0e3};
+    const double nominal[RIG_NX_MAX] = {100.0, 100.0, 100.0, 0.01, 1.0e3,
+                                        1.0e3, 1.0e3, 1.0e3, 100.0, 100.0};
     memcpy(r->x_nominal, nominal, sizeof nominal);
+    r->table = s->converter_model.kind == ATD_CONVERTER_TABLE;
+    r->mech.no_fluid = r->table;
+    r->has_lag = r->table && s->converter_model.lag_s > 0.0;
     a->impl = r;
     a->destroy = rig_destroy;
     a->host = &r->host;
@@ -594,7 +686,8 @@ int atd_rig_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a)
         r->indicator_names[i] = i < RG_BRAKE_A ? atd_cpl_indicator_names[i]
                                                : own_names[i - RG_BRAKE_A];
     }
-    a->model = (atd_model){.self = r, .ops = &rig_ops, .nx = RIG_NX, .ng = RIG_NG,
+    a->model = (atd_model){.self = r, .ops = &rig_ops,
+                           .nx = r->has_lag ? (size_t)RIG_NX_MAX : (size_t)RIG_NX, .ng = RIG_NG,
                            .ny = RIG_NY, .nu = RIG_NU, .state_names = rig_state_names,
                            .indicator_names = r->indicator_names,
                            .x_nominal = r->x_nominal, .output_vars = rig_outputs,

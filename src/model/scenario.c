@@ -511,7 +511,8 @@ static int check_components(const vctx *v, const atd_scenario *s)
 }
 
 /* The converter model (converter.model, .table, .lag_s): the dynamic one, or a table
- * (atd_converter_table_check) with a lag in range, in a driveline only. */
+ * (atd_converter_table_check) with a lag in range (and on a rig started from a given state,
+ * no initial flow). */
 static int check_converter_model(const vctx *v, const atd_scenario *s)
 {
     const atd_converter_model *cm = &s->converter_model;
@@ -523,11 +524,11 @@ static int check_converter_model(const vctx *v, const atd_scenario *s)
                     " = %d: not a converter model; allowed ATD_CONVERTER_DYNAMIC (\"dynamic\") "
                     "or ATD_CONVERTER_TABLE (\"table\")", (int)cm->kind);
     }
-    if (s->kind == ATD_SCENARIO_RIG) {
-        return fail(v, ATD_ERR_INVALID, "converter.model", "converter",
-                    " = \"table\": the table converter model is a driveline's; a rig scenario "
-                    "uses the dynamic converter (remove converter.model or set kind = "
-                    "\"driveline\")");
+    if (s->kind == ATD_SCENARIO_RIG && s->rig.start == ATD_RIG_START_STATE &&
+        s->rig.initial_flow_m3_s != 0.0) {
+        return fail(v, ATD_ERR_INVALID, "rig.initial_flow_m3_s", "rig",
+                    " = %.9g: the table converter (converter.model = \"table\") has no torus "
+                    "flow; give 0", s->rig.initial_flow_m3_s);
     }
     if (!(cm->lag_s >= 0.0 && cm->lag_s <= ATD_CONVERTER_TABLE_MAX_LAG_S)) {
         return fail(v, ATD_ERR_RANGE, "converter.lag_s", "converter",

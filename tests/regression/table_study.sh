@@ -3,7 +3,7 @@
 # so that they cannot silently go stale: the table converter made from the dynamic model's
 # own characteristic agrees with it where the operation is slow and fuel alike, and departs
 # from it in the tip-out transients (engine braking, the neutral coast) and in the start of
-# reverse flow; a lag of 0.1 s makes the slow parts worse.
+# reverse flow, and at the rig's lock-up; a lag of 0.1 s makes the slow parts worse.
 # usage: sh table_study.sh ATDRIVE SOURCE_DIR WORK_DIR
 set -u
 # shellcheck source=../testlib.sh
@@ -48,6 +48,17 @@ for sc in fig07_accel_lockup fig07_accel_no_lockup fig11_engine_braking fig11_ne
     claim "$sc fluid loss below the dynamic's" "$(v $sc table_lag0 fluid_loss_diff_pct)" 0
     claim "$sc fluid loss within 3 %" -3 "$(v $sc table_lag0 fluid_loss_diff_pct)"
 done
+# The rig: the open converter within 10 rpm; the lock-up's torque-ratio dip only with the
+# dynamic converter, the table locking more than 50 ms later, and the locked shaft more than
+# 100 rpm apart at the end.
+claim "rig open: pump speed" "$(v fig04_rig_open table_lag0 pump_speed_rpm_max)" 10
+claim "rig lock-up: the dynamic converter's dip" "$(v fig04_rig_lockup dynamic min_torque_ratio)" 0.95
+claim "rig lock-up: no dip with the table" 0.999 "$(v fig04_rig_lockup table_lag0 min_torque_ratio)"
+claim "rig lock-up: the table locks later" \
+    "$(awk -v a="$(v fig04_rig_lockup dynamic lock_s)" 'BEGIN { print a + 0.05 }')" \
+    "$(v fig04_rig_lockup table_lag0 lock_s)"
+claim "rig lock-up: the locked shafts apart" 100 \
+    "$(awk -v a="$(v fig04_rig_lockup dynamic final_pump_speed_rpm)" -v b="$(v fig04_rig_lockup table_lag0 final_pump_speed_rpm)" 'BEGIN { print b - a }')"
 # Over the drive cycles: fuel within 0.1 %, the fluid loss lower.
 for cy in udds hwfet us06 wltc_3b; do
     f=$(v cycle_$cy table_lag0 fuel_diff_pct)

@@ -228,6 +228,52 @@ static void test_lockup_cases(atd_ctx *ctx)
     }
 }
 
+/* The rig (paper Fig. 3) with the table converter: the stall start at the table's K*(0), the
+ * lock-up at SR 0.90 with SR exactly 1 once locked and no torque-ratio dip (the table has no
+ * flow to accelerate), the audit closed; with and without a lag. */
+static void test_rig(atd_ctx *ctx)
+{
+    for (int lag = 0; lag < 2; lag++) {
+        atd_scenario *s = rows_load(ctx, "fig04_rig_lockup.cfg");
+        ATD_CHECK(s != NULL);
+        if (s == NULL) {
+            continue;
+        }
+        s->converter_model.kind = ATD_CONVERTER_TABLE;
+        s->converter_model.lag_s = lag ? 0.05 : 0.0;
+        crv_table(&s->converter_model.table);
+        ATD_CHECK_STATUS(atd_scenario_validate(ctx, s), ATD_OK);
+        rows r = {.skind = ATD_SCENARIO_RIG};
+        atd_run_result res;
+        ATD_CHECK_STATUS(atd_run_scenario(ctx, s, rows_collect, &r, &res), ATD_OK);
+        double rel = fabs(res.audit.residual_J) / atd_audit_scale(&res.audit);
+        printf("fig04_rig_lockup, table converter, lag %g s: residual %.3g\n",
+               s->converter_model.lag_s, rel);
+        ATD_CHECK(rel <= 1e-6);
+        /* Stall at 50 N m: w_p = sqrt(50/K*(0)), the turbine held. */
+        ATD_CHECK_CLOSE(rows_at(&r, 0, "pump_speed_rad_s"),
+                        sqrt(50.0 / s->converter_model.table.torque_coeff[0]), 1e-12, 0.0);
+        ATD_CHECK(rows_at(&r, 0, "turbine_held") == 1.0);
+        int locked = 0;
+        double min_tr = 2.0;
+        for (size_t i = 0; i < r.n; i++) {
+            ATD_CHECK(rows_at(&r, i, "flow_m3_s") == 0.0);
+            if (rows_at(&r, i, "lockup_state") == 2.0) {
+                locked++;
+                ATD_CHECK(rows_at(&r, i, "speed_ratio") == 1.0);
+                ATD_CHECK(rows_at(&r, i, "shaft_efficiency") == 1.0);
+            }
+            if (rows_at(&r, i, "lockup_state") >= 1.0) {
+                min_tr = fmin(min_tr, rows_at(&r, i, "torque_ratio"));
+            }
+        }
+        ATD_CHECK(locked > 1000);
+        ATD_CHECK(min_tr > 0.99);
+        rows_free(&r);
+        atd_scenario_destroy(s);
+    }
+}
+
 static void write_file(const char *path, const char *text)
 {
     FILE *f = fopen(path, "w");
@@ -326,9 +372,12 @@ static void expect_scenario(atd_ctx *ctx, const char *name, const char *kind_blo
     snprintf(path, sizeof path, "%s/tcs_%s.cfg", ATD_BINARY_DIR, name);
     snprintf(text, sizeof text,
              "name = \"%s\";\nkind = \"%s\";\nduration_s = 1.0;\n%s\nconverter = %s;\n", name,
-             strcmp(kind_block, "rig") == 0 ? "rig" : "driveline",
+             strncmp(kind_block, "rig", 3) == 0 ? "rig" : "driveline",
              strcmp(kind_block, "rig") == 0 ? "rig = { pump_torque_Nm = 100.0; };"
-                                            : "driveline = { throttle_deg = 5.0; };",
+             : strcmp(kind_block, "rig_state") == 0
+                 ? "rig = { start = \"state\"; pump_torque_Nm = 100.0; initial_pump_speed_rpm = "
+                   "1500.0; initial_turbine_speed_rpm = 0.0; initial_flow_m3_s = 0.01; };"
+                 : "driveline = { throttle_deg = 5.0; };",
              converter);
     write_file(path, text);
     atd_scenario *s = atd_scenario_load(ctx, path);
@@ -340,7 +389,7 @@ static void expect_scenario(atd_ctx *ctx, const char *name, const char *kind_blo
     } else {
         ATD_CHECK(s->converter_model.kind == ATD_CONVERTER_TABLE);
         ATD_CHECK(s->converter_model.lag_s == 0.05);
-        rows r = {.skind = ATD_SCENARIO_DRIVELINE};
+        rows r = {.skind = s->kind};
         ATD_CHECK_STATUS(atd_run_scenario(ctx, s, rows_collect, &r, NULL), ATD_OK);
         ATD_CHECK(r.n > 0);
         rows_free(&r);
@@ -363,10 +412,12 @@ static void test_scenario_files(atd_ctx *ctx)
                     "{ model = \"table\"; table = \"tct_good.csv\"; lag_s = -1.0; }", 0, "lag_s");
     expect_scenario(ctx, "bad_file", "driveline",
                     "{ model = \"table\"; table = \"tct_order.csv\"; }", 0, "tct_order.csv:4:");
+    expect_scenario(ctx, "rig_flow", "rig_state",
+                    "{ model = \"table\"; table = \"tct_good.csv\"; }", 0, "no torus flow");
     expect_scenario(ctx, "missing_file", "driveline",
                     "{ model = \"table\"; table = \"tct_none.csv\"; }", 0, "tct_none.csv");
-    expect_scenario(ctx, "rig", "rig", "{ model = \"table\"; table = \"tct_good.csv\"; }", 0,
-                    "driveline's");
+    expect_scenario(ctx, "rig", "rig",
+                    "{ model = \"table\"; table = \"tct_good.csv\"; lag_s = 0.05; }", 1, NULL);
 }
 
 int main(void)
@@ -375,6 +426,7 @@ int main(void)
     test_nodes();
     test_runs(ctx);
     test_lockup_cases(ctx);
+    test_rig(ctx);
     test_files(ctx);
     test_scenario_files(ctx);
     atd_ctx_destroy(ctx);
