@@ -1,5 +1,5 @@
 #!/bin/sh
-# The study of docs/studies/table-vs-dynamic.md: the paper's driveline scenarios with the
+# The study of docs/studies/table-vs-dynamic.md: the paper's driveline and rig scenarios with the
 # dynamic converter and with the table converter made from the dynamic converter's own
 # steady characteristic (`atdrive map --export csv`, SR 0 to 2 in steps of 0.005), without a
 # lag, with a lag of 0.02 s and with one of 0.1 s (the stand's turbine-torque time constant,
