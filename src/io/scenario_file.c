@@ -492,9 +492,15 @@ static int read_component(reader *r, const config_setting_t *refs, size_t k, atd
         r->comp = (int)k;
         r->file = 0;
         if (rc == ATD_OK) {
-            rc = strcmp(c->group, "engine") == 0
-                     ? atd_engine_group_read(l, ovr, t, params, &s->engine_map)
-                     : atd_cfg_read_group(l, ovr, t, params);
+            /* The scenario's engine group also reads the engine's map files, its converter
+             * group chooses the converter model. */
+            if (strcmp(c->group, "engine") == 0) {
+                rc = atd_engine_group_read(l, ovr, t, params, &s->engine_map);
+            } else if (params == (void *)&s->converter) {
+                rc = atd_sf_read_converter(l, ovr, t, s);
+            } else {
+                rc = atd_cfg_read_group(l, ovr, t, params);
+            }
         }
         r->comp = -1;
         if (rc != ATD_OK) {
