@@ -26,6 +26,14 @@ extern "C" {
  *  fails, the parameter whose default would let it start). Free with atd_scenario_destroy. */
 ATD_API atd_scenario *atd_scenario_load(atd_ctx *ctx, const char *path);
 
+/** The same for a scenario given as text in the file format (len bytes, not necessarily
+ *  NUL-terminated; a binding's scenario built from a dictionary): the same reader, rules and
+ *  messages, with `name` standing for the file's path in them ("<dict>:12: ...") and as the
+ *  base of relative parameter-file references (a name without a '/' resolves them against
+ *  the working directory). The scenario's path is "". */
+ATD_API atd_scenario *atd_scenario_load_text(atd_ctx *ctx, const char *name, const char *text,
+                                             size_t len);
+
 /** Loads the group `table->group` of a parameter file into params (which must hold defaults
  *  already: keys absent from the file keep them). Each value is checked against its
  *  descriptor; the component's cross-field rules are its validator's. */

@@ -145,6 +145,9 @@ typedef struct atd_scenario {
 ATD_API atd_scenario *atd_scenario_create(atd_ctx *ctx, atd_scenario_kind kind);
 /** Frees a scenario and its profiles; NULL is accepted. */
 ATD_API void atd_scenario_destroy(atd_scenario *s);
+/** A copy of src with profiles of its own (for a variant to change without touching src).
+ *  NULL on failure (message on ctx). Free with atd_scenario_destroy. */
+ATD_API atd_scenario *atd_scenario_copy(atd_ctx *ctx, const atd_scenario *src);
 /** Sets every field of s to its default for kind. s is zeroed memory or a scenario (its
  *  profiles are freed first). ATD_OK, or ATD_ERR_INVALID / ATD_ERR_NOMEM. */
 ATD_API int atd_scenario_defaults(atd_ctx *ctx, atd_scenario *s, atd_scenario_kind kind);

@@ -616,6 +616,53 @@ static int prescan(atd_ctx *ctx, const char *path, const char *t, size_t n)
     return ATD_OK;
 }
 
+/* Checks and parses the text buf[n] (read from path, or given in memory and named path in
+ * the messages) into cfg (initialised here; the caller destroys it only on success). */
+int atd_cfg_parse(atd_ctx *ctx, const char *path, const char *buf, size_t n, config_t *cfg)
+{
+    int rc = ATD_OK;
+    const char *nul = memchr(buf, '\0', n);
+    if (n == 0) {
+        rc = atd_ctx_error(ctx, ATD_ERR_MISSING, "'%s' is empty: nothing to read", path);
+    } else if (nul != NULL) {
+        unsigned line = 1;
+        for (const char *c = buf; c < nul; c++) {
+            line += *c == '\n';
+        }
+        rc = atd_ctx_error(ctx, ATD_ERR_PARSE,
+                           "%s:%u: contains a NUL byte (offset %zu): a binary file, not a text "
+                           "configuration file; refused", path, line, (size_t)(nul - buf));
+    } else if (n > FILE_MAX_BYTES) {
+        rc = atd_ctx_error(ctx, ATD_ERR_INVALID, "'%s' holds %zu bytes; at most %zu allowed",
+                           path, n, FILE_MAX_BYTES);
+    } else {
+        rc = prescan(ctx, path, buf, n);
+    }
+    if (rc != ATD_OK) {
+        return rc;
+    }
+    /* libconfig reads a NUL-terminated string. */
+    char *text = malloc(n + 1);
+    if (text == NULL) {
+        return atd_ctx_error(ctx, ATD_ERR_NOMEM, "out of memory reading '%s'", path);
+    }
+    memcpy(text, buf, n);
+    text[n] = '\0';
+    config_init(cfg);
+    if (config_read_string(cfg, text) != CONFIG_TRUE) {
+        const char *what = config_error_text(cfg) ? config_error_text(cfg) : "syntax error";
+        const char *hint = strstr(what, "mismatched element type") != NULL
+                               ? " (all elements of an array [ ... ] need one type: write 2.0, "
+                                 "not 2, among real numbers)"
+                               : "";
+        rc = atd_ctx_error(ctx, ATD_ERR_PARSE, "%s:%d: %s%s", path, config_error_line(cfg), what,
+                           hint);
+        config_destroy(cfg);
+    }
+    free(text);
+    return rc;
+}
+
 /* Reads, checks and parses a file into cfg (initialised here; the caller destroys it only on
  * success). */
 int atd_cfg_read(atd_ctx *ctx, const char *path, config_t *cfg)
@@ -629,35 +676,7 @@ int atd_cfg_read(atd_ctx *ctx, const char *path, config_t *cfg)
     if (rc != ATD_OK) {
         return rc;
     }
-    const char *nul = memchr(buf, '\0', n);
-    if (n == 0) {
-        rc = atd_ctx_error(ctx, ATD_ERR_MISSING, "'%s' is empty: nothing to read", path);
-    } else if (nul != NULL) {
-        unsigned line = 1;
-        for (const char *c = buf; c < nul; c++) {
-            line += *c == '\n';
-        }
-        rc = atd_ctx_error(ctx, ATD_ERR_PARSE,
-                           "%s:%u: contains a NUL byte (offset %zu): a binary file, not a text "
-                           "configuration file; refused", path, line, (size_t)(nul - buf));
-    } else {
-        rc = prescan(ctx, path, buf, n);
-    }
-    if (rc != ATD_OK) {
-        free(buf);
-        return rc;
-    }
-    config_init(cfg);
-    if (config_read_string(cfg, buf) != CONFIG_TRUE) {
-        const char *what = config_error_text(cfg) ? config_error_text(cfg) : "syntax error";
-        const char *hint = strstr(what, "mismatched element type") != NULL
-                               ? " (all elements of an array [ ... ] need one type: write 2.0, "
-                                 "not 2, among real numbers)"
-                               : "";
-        rc = atd_ctx_error(ctx, ATD_ERR_PARSE, "%s:%d: %s%s", path, config_error_line(cfg), what,
-                           hint);
-        config_destroy(cfg);
-    }
+    rc = atd_cfg_parse(ctx, path, buf, n, cfg);
     free(buf);
     return rc;
 }

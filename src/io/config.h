@@ -36,6 +36,9 @@ typedef struct atd_cfg {
 /* Reads, checks and parses the file at path into cfg (initialised here; the caller destroys
  * it only on success). */
 int atd_cfg_read(atd_ctx *ctx, const char *path, config_t *cfg);
+/* The same checks and parse for the text buf[n] held in memory; path names it in the
+ * messages. */
+int atd_cfg_parse(atd_ctx *ctx, const char *path, const char *buf, size_t n, config_t *cfg);
 
 /* ---- messages ---------------------------------------------------------------------------- */
 

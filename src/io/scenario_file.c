@@ -721,6 +721,27 @@ atd_scenario *atd_scenario_load(atd_ctx *ctx, const char *path)
     return s;
 }
 
+atd_scenario *atd_scenario_load_text(atd_ctx *ctx, const char *name, const char *text,
+                                     size_t len)
+{
+    if (name == NULL || name[0] == '\0' || text == NULL) {
+        (void)atd_ctx_error(ctx, ATD_ERR_INVALID, "scenario text: %s given",
+                            text == NULL ? "no text" : "no name");
+        return NULL;
+    }
+    config_t cfg;
+    if (atd_cfg_parse(ctx, name, text, len, &cfg) != ATD_OK) {
+        return NULL;
+    }
+    atd_scenario *s;
+    (void)scenario_from_config(ctx, name, &cfg, &s);
+    config_destroy(&cfg);
+    if (s != NULL) {
+        s->path[0] = '\0'; /* not read from a file */
+    }
+    return s;
+}
+
 /* ------------------------------------------------------------------------------------------
  * atdrive check */
 

@@ -342,6 +342,37 @@ atd_scenario *atd_scenario_create(atd_ctx *ctx, atd_scenario_kind kind)
     return s;
 }
 
+atd_scenario *atd_scenario_copy(atd_ctx *ctx, const atd_scenario *src)
+{
+    if (src == NULL) {
+        atd_ctx_error(ctx, ATD_ERR_INVALID, "atd_scenario_copy: no scenario");
+        return NULL;
+    }
+    atd_scenario *s = malloc(sizeof *s);
+    if (s == NULL) {
+        atd_ctx_error(ctx, ATD_ERR_NOMEM, "out of memory copying a scenario");
+        return NULL;
+    }
+    memcpy(s, src, sizeof *s);
+    /* The profiles are the scenario's only memory of its own: each gets its own points. */
+    int rc = ATD_OK;
+    for (int i = 0; i < ATD_PROF_COUNT; i++) {
+        size_t off = profile_specs[i].offset;
+        atd_profile *p = (atd_profile *)((unsigned char *)s + off);
+        const atd_profile *q = (const atd_profile *)((const unsigned char *)src + off);
+        *p = (atd_profile){0, NULL, NULL};
+        if (rc == ATD_OK && q->n > 0 && atd_profile_copy(p, q) != ATD_OK) {
+            rc = ATD_ERR_NOMEM;
+        }
+    }
+    if (rc != ATD_OK) {
+        atd_scenario_destroy(s);
+        atd_ctx_error(ctx, ATD_ERR_NOMEM, "out of memory copying a scenario");
+        return NULL;
+    }
+    return s;
+}
+
 int atd_scenario_name_valid(const char *name)
 {
     size_t n = strlen(name);
