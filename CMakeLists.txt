@@ -201,6 +201,22 @@ target_link_libraries(atdrive_full PRIVATE atdrive_cli_commands atdrive_writers 
 # atdrive hands over to the atdrive-full of its own build.
 add_dependencies(atdrive_cli atdrive_full)
 
+# The Python binding (python/, docs/python.md): built when Debian's python3-dev and
+# python3-numpy are there; ATD_PYTHON=OFF leaves it out. Set Python3_EXECUTABLE to choose the
+# interpreter (the project's tests use /usr/bin/python3).
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
+find_package(Python3 COMPONENTS Interpreter Development.Module NumPy)
+option(ATD_PYTHON "Build the Python binding (python/)" ${Python3_NumPy_FOUND})
+if(ATD_PYTHON)
+  if(NOT Python3_NumPy_FOUND OR NOT Python3_Development.Module_FOUND)
+    message(FATAL_ERROR "ATD_PYTHON needs Python 3 with its headers and NumPy: install "
+            "Debian's python3-dev and python3-numpy (sh scripts/install-deps.sh does)")
+  endif()
+  add_subdirectory(python)
+endif()
+
 if(ATD_FUZZ)
   add_subdirectory(fuzz)
 endif()

@@ -5,9 +5,13 @@ set -eu
 
 # The figures are drawn by PLplot's cairo driver in DejaVu Sans (their layout assumes its
 # metrics); the test suite, built by default, decodes the PNGs it checks with libpng;
-# atdrive fit uses GSL's nonlinear least squares (libgsl-dev).
+# atdrive fit uses GSL's nonlinear least squares (libgsl-dev). The Python binding (python/,
+# built by default when they are there) needs the interpreter's headers and NumPy; its tests
+# (pytest, run by ctest) pandas for the frames, and python3-venv makes the environment that
+# `pip install --no-build-isolation .` installs into (docs/python.md).
 packages="build-essential cmake pkg-config libsundials-dev libconfig-dev libplplot-dev
-plplot-driver-cairo libmatio-dev fonts-dejavu-core libpng-dev libgsl-dev"
+plplot-driver-cairo libmatio-dev fonts-dejavu-core libpng-dev libgsl-dev
+python3-dev python3-numpy python3-pandas python3-pytest python3-setuptools python3-venv"
 
 # Optional groups: "test" adds what the test suite's checks use beyond the build: headless
 # Chromium renders report.html (the test fails in CI without it); valgrind runs the paper

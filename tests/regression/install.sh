@@ -85,6 +85,25 @@ step sh -c "cd '$work' && '$work/prefix/bin/atdrive' cycle hwfet --out '$work/cy
 cycles=$(cd "$work/prefix/share/atdrive/cycles" && pwd -P)
 check "grep -q '^  read $cycles/hwfet.csv; wrote ' '$work/log'" \
     "installed atdrive cycle does not read the installed cycles: $(head -n 1 "$work/log")"
+# The Python binding, when the build has it (and is not instrumented: the interpreter would
+# need the sanitizer runtime preloaded): the installed package imports, runs a scenario and
+# finds the installed scenarios and cycles.
+python=$(sed -n 's/^Python3_EXECUTABLE:[A-Z]*=//p' "$build/CMakeCache.txt" 2>/dev/null)
+if grep -q '^ATD_PYTHON:BOOL=ON$' "$build/CMakeCache.txt" 2>/dev/null && [ -z "$san" ] &&
+    [ -n "$python" ]; then
+    pkg=$(find "$work/prefix" -path '*/dist-packages/atdrive/__init__.py' | head -n 1)
+    check "[ -n '$pkg' ]" "the Python package atdrive is installed under lib/python3.X/dist-packages"
+    if [ -n "$pkg" ]; then
+        step env -u ATD_SOURCE_DIR PYTHONPATH="$(dirname "$(dirname "$pkg")")" "$python" -c "
+import os, atdrive
+d = atdrive.scenarios_dir()
+assert d is not None and d.startswith('$work/prefix'), d
+assert atdrive.cycles_dir().startswith('$work/prefix')
+r = atdrive.load(os.path.join(d, 'fig04_rig_lockup.cfg')).run()
+assert len(r.rows) == 5013, len(r.rows)
+"
+    fi
+fi
 # atdrive finds atdrive-full relative to itself: a moved prefix works as well.
 mv "$work/prefix" "$work/moved"
 step "$work/moved/bin/atdrive" run "$src/scenarios/fig04_rig_lockup.cfg" --out "$work/moved_mat" \
