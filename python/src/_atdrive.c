@@ -929,6 +929,8 @@ static PyObject *py_batch(PyObject *self, PyObject *args)
         PyList_SET_ITEM(st, (Py_ssize_t)i, a);
         PyList_SET_ITEM(msg, (Py_ssize_t)i, m);
         PyList_SET_ITEM(infos, (Py_ssize_t)i, inf);
+        /* nf comes from atd_scenario_outputs_of, through its pointer argument. */
+        /* cppcheck-suppress knownConditionTrueFalse */
         for (size_t j = 0; j < nf; j++) {
             fin[i * (nf + 1) + j] = res[i].status == ATD_OK ? res[i].run.final_row[j] : NAN;
         }
