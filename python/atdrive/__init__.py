@@ -48,7 +48,7 @@ _LOC = re.compile(r"^(?P<file>[^:\n]+?):(?P<line>\d+): (?P<rest>.*)$", re.S)
 _FILE = re.compile(r"^(?P<file>[^:\s\n]+\.(?:cfg|csv|txt)|<dict>[^:]*): (?P<rest>.*)$", re.S)
 _KEY = re.compile(r"^(?:variant \d+: )?(?P<key>[A-Za-z_][\w.]*(?:\[\d+\])?(?:\.[\w]+)*) = "
                   r"(?P<value>[^:;]+?)(?::|;| \()")
-_RANGE = re.compile(r"allowed (?P<range>[\[(][^\]\)]*[\])](?: ?[^\s;,]+)?)")
+_RANGE = re.compile(r"allowed (?:range )?(?P<range>[\[(][^\]\)]*[\])](?: ?[^\s;,]+)?)")
 _UNKNOWN = re.compile(r"unknown (?:key|parameter) '(?P<key>[^']+)'")
 
 
@@ -314,8 +314,12 @@ class Scenario(_atdrive.Scenario):
         lists for arrays; the file's keys with their units). The library's reader reads it
         (atd_scenario_load_text) with the same rules and messages as a file, the file being
         named "<dict>" in them (the line is that of to_config(d)). Parameter-file references
-        resolve against base_dir (default: the working directory)."""
+        resolve against base_dir (default: the working directory). Without a "name" the
+        scenario is called "scenario" (a file's would be its stem)."""
         name = "<dict>" if base_dir is None else os.path.join(os.fspath(base_dir), "<dict>")
+        if "name" not in d:
+            # A file's name defaults to its stem; a dictionary has none.
+            d = {"name": "scenario", **d}
         return _call(cls._from_text, name, to_config(d))
 
     def get(self, name: str) -> float:

@@ -92,6 +92,13 @@ def test_from_dict_messages_are_the_files(cli, tmp_path):
         atdrive.Scenario.from_dict(dict(d, duration_s="long"))
     with pytest.raises(TypeError):
         atdrive.to_config({"x": object()})
+    # Without a name: "scenario" (a file's would be its stem); a missing group is named.
+    with pytest.raises(atdrive.MissingError) as e:
+        atdrive.Scenario.from_dict({"kind": "rig", "duration_s": 1.0})
+    assert e.value.file == "<dict>" and "missing required key 'rig'" in str(e.value)
+    s = atdrive.Scenario.from_dict({k: v for k, v in d.items() if k != "name"} | {
+        "rig": dict(d["rig"], turbine_load_Nm=-5.0)})
+    assert s.name == "scenario"
 
 
 def test_set_by_name_errors():
@@ -99,6 +106,9 @@ def test_set_by_name_errors():
     with pytest.raises(atdrive.RangeError) as e:
         s.set("vehicle.mass_kg", -1.0)
     assert "vehicle.mass_kg" in str(e.value) and e.value.range is not None
+    with pytest.raises(atdrive.RangeError) as e:
+        s.set("vehicle.mass_kg", float("nan"))
+    assert e.value.range == "(0, 1e+06] kg" and e.value.key == "vehicle.mass_kg"
     with pytest.raises(atdrive.UnknownKeyError) as e:
         s.set("vehicle.mass_kgg", 1600.0)
     assert "did you mean" in str(e.value) and "vehicle.mass_kg" in str(e.value)
