@@ -476,7 +476,8 @@ def scenarios_dir() -> Optional[str]:
 class CycleResult(Result):
     """A cycle run: the Result of the run plus the summary metrics of `atdrive cycle`:
     spans (the whole cycle first, then each phase: distance, fuel, L/100 km, mpg, CO2 and the
-    trace quality, EPA band and SAE J2951), time_in_gear_s, time_locked_s, shifts, lockups."""
+    trace quality, EPA band and SAE J2951), time_in_gear_s, time_locked_s, time_slipping_s,
+    time_fuel_cut_s, shifts, lockups."""
 
     def __init__(self, rows: np.ndarray, info: Mapping[str, Any], outputs: Sequence[Tuple]):
         super().__init__(rows, info["run"], outputs)
@@ -484,6 +485,7 @@ class CycleResult(Result):
         self.time_in_gear_s: List[float] = info["time_in_gear_s"]
         self.time_locked_s: float = info["time_locked_s"]
         self.time_slipping_s: float = info["time_slipping_s"]
+        self.time_fuel_cut_s: float = info["time_fuel_cut_s"]
         self.shifts: int = info["shifts"]
         self.lockups: int = info["lockups"]
         self.fuel_density_kg_L: float = info["fuel_density_kg_L"]

@@ -121,6 +121,7 @@ class CycleResult(Result):
     time_in_gear_s: List[float]
     time_locked_s: float
     time_slipping_s: float
+    time_fuel_cut_s: float
     shifts: int
     lockups: int
     fuel_density_kg_L: float

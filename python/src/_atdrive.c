@@ -1257,9 +1257,10 @@ static PyObject *cycle_result_dict(const atd_cycle_result *r)
         Py_XDECREF(gears);
         return NULL;
     }
-    return Py_BuildValue("{sN,sN,si,sd,sd,sl,sl,sd,sn,sN}", "spans", spans, "time_in_gear_s",
+    return Py_BuildValue("{sN,sN,si,sd,sd,sd,sl,sl,sd,sn,sN}", "spans", spans, "time_in_gear_s",
                          gears, "n_gears", r->n_gears, "time_locked_s", r->time_locked_s,
-                         "time_slipping_s", r->time_slipping_s, "shifts", r->shifts, "lockups",
+                         "time_slipping_s", r->time_slipping_s, "time_fuel_cut_s",
+                         r->time_fuel_cut_s, "shifts", r->shifts, "lockups",
                          r->lockups, "fuel_density_kg_L", r->fuel_density_kg_L, "rows",
                          (Py_ssize_t)r->rows, "run", run_info(&r->run));
 }

@@ -21,14 +21,16 @@ def test_cycle_equals_cli(cli, tmp_path):
     assert len(r.rows) == len(csv["time_s"])
     for name, col in csv.items():
         assert same_bits(r.rows[name], col), name
-    # The summary: the file's 10 significant digits.
+    # The summary: the file's numbers read back to the same doubles.
     for span, want in zip(r.spans, summary["spans"]):
         assert span["name"] == want["name"]
         for k in ("distance_m", "fuel_kg", "fuel_L", "l_per_100km", "mpg_us", "co2_g_km"):
-            assert float("%.10g" % span[k]) == want[k], (span["name"], k)
+            assert span[k] == want[k], (span["name"], k)
         for k in ("er_pct", "dr_pct", "eer_pct", "ascr_pct", "iwr_pct"):
-            assert float("%.10g" % span["quality"][k]) == want[k], (span["name"], k)
-    assert float("%.10g" % r.time_locked_s) == summary["time_locked_s"]
+            assert span["quality"][k] == want[k], (span["name"], k)
+    for k in ("time_locked_s", "time_slipping_s", "time_fuel_cut_s"):
+        assert getattr(r, k) == summary[k], k
+    assert r.time_fuel_cut_s > 10.0
     assert r.summary is r.spans[0]
     # By name, the same run.
     r2 = atdrive.cycle("udds")
