@@ -11,6 +11,7 @@
 #include "atdrive/scenario.h"
 #include "atdrive/status.h"
 #include "cli.h"
+#include "cli_set.h"
 #include "cli_output.h"
 #include "io/output.h"
 #include "writers/matfile.h"
@@ -24,7 +25,7 @@
 
 static void check_usage(FILE *f)
 {
-    fprintf(f, "usage: atdrive check FILE [--max-output-size SIZE]\n\n"
+    fprintf(f, "usage: atdrive check FILE [--max-output-size SIZE] [--set KEY=VALUE]...\n\n"
                "Validates a scenario file (and the parameter files it references), a\n"
                "parameter file (every key, type, range and profile) or a cycle file (.csv,\n"
                ".txt: docs/file-formats.md section 9). Exit status 0 when valid.\n"
@@ -33,7 +34,9 @@ static void check_usage(FILE *f)
                "run knows; times the columns written, at most %.0f bytes a value in CSV, 8 in\n"
                "a .mat file before compression) and warns, on stderr and without changing the\n"
                "exit status, when the CSV could exceed SIZE bytes (default 1G; suffixes k, M,\n"
-               "G, T are powers of 1024) or a .mat file would outgrow its format (4 GiB).\n",
+               "G, T are powers of 1024) or a .mat file would outgrow its format (4 GiB).\n"
+               "With --set (a scenario file) the values are set over the file's and the\n"
+               "scenario is checked as atdrive run --set would run it.\n" ATD_CLI_SET_HELP,
                CSV_BYTES_PER_VALUE);
 }
 
@@ -118,11 +121,48 @@ static void warn_output_size(const char *file, double limit)
     atd_ctx_destroy(ctx);
 }
 
+/* check FILE --set ...: the scenario file, the values set over it, then the start tried as
+ * a run tries it. */
+static int check_with_sets(atd_ctx *ctx, const char *file, const atd_cli_sets *sets)
+{
+    atd_scenario *sc = atd_scenario_load(ctx, file);
+    if (sc == NULL) {
+        atd_cli_report(ctx);
+        return ATD_EXIT_FAIL;
+    }
+    int rc = atd_cli_sets_apply(ctx, "atdrive check", sets, NULL, sc);
+    if (rc == ATD_OK) {
+        rc = atd_scenario_try_start(ctx, sc);
+        if (rc != ATD_OK) {
+            atd_cli_line(stderr, "atdrive check: with --set %s%s: %s", sets->arg[0],
+                         sets->n > 1 ? " (and the other --set values)" : "",
+                         atd_ctx_message(ctx));
+        }
+    }
+    if (rc == ATD_OK) {
+        char shown[4096];
+        atd_cli_line(stdout, "%s: ok with %zu --set value%s: scenario %s (%s), %g s",
+                     atd_text_escape(file, shown, sizeof shown), sets->n,
+                     sets->n == 1 ? "" : "s", sc->name,
+                     sc->kind == ATD_SCENARIO_RIG ? "rig" : "driveline", sc->duration_s);
+    }
+    atd_scenario_destroy(sc);
+    return rc == ATD_OK ? ATD_EXIT_OK : ATD_EXIT_FAIL;
+}
+
 static int check_command(int argc, char **argv, int parse_only)
 {
     const char *file = NULL;
     double limit = DEFAULT_MAX_OUTPUT_BYTES;
+    atd_cli_sets sets = {.n = 0};
     for (int i = 1; i < argc; i++) {
+        int took = atd_cli_sets_take(&sets, "atdrive check", argc, argv, &i);
+        if (took != 0) {
+            if (took < 0) {
+                return ATD_EXIT_USAGE;
+            }
+            continue;
+        }
         if (strcmp(argv[i], "--help") == 0) {
             check_usage(stdout);
             return ATD_EXIT_OK;
@@ -159,6 +199,11 @@ static int check_command(int argc, char **argv, int parse_only)
     if (ctx == NULL) {
         fprintf(stderr, "atdrive: out of memory\n");
         return ATD_EXIT_FAIL;
+    }
+    if (sets.n > 0) {
+        int st = check_with_sets(ctx, file, &sets);
+        atd_ctx_destroy(ctx);
+        return st;
     }
     char summary[512];
     int rc = atd_check_file(ctx, file, summary, sizeof summary);

@@ -22,6 +22,7 @@
 #include "atdrive/scenario.h"
 #include "atdrive/status.h"
 #include "cli.h"
+#include "cli_set.h"
 #include "cli_output.h"
 #include "writers/csv.h"
 #ifndef ATD_CLI_LIGHT
@@ -54,7 +55,7 @@ static void cycle_usage(FILE *f)
             "usage: atdrive cycle NAME|FILE [--vehicle FILE] [--params FILE] [--out DIR]\n"
             "                     [--interval S] [--fixed-step H] [--fixed-events located|grid]\n"
             "                     [--cycles DIR] [--backward [--step S]] [--figures]\n"
-            "                     [--quiet]\n\n"
+            "                     [--set KEY=VALUE]... [--quiet]\n\n"
             "Drives a cycle with the driver model: NAME is one of the shipped cycles (udds,\n"
             "hwfet, us06, wltc (wltc_3b), nedc; epa: udds and hwfet and their 55/45\n"
             "combination into DIR/epa_combined_summary.json), found in --cycles DIR (default: the installed\n"
@@ -78,7 +79,8 @@ static void cycle_usage(FILE *f)
             "trace's own intervals).\n"
             "--figures: also DIR/<cycle>_speed, _gear, _pedals, _engine_map, _fuel and\n"
             "_losses (.png and .svg) and DIR/<cycle>_report.html, the forward run beside the\n"
-            "backward one (run by atdrive-full, with PLplot).\n",
+            "backward one (run by atdrive-full, with PLplot).\n"
+            ATD_CLI_SET_HELP,
             ATD_CYCLE_DIR);
 }
 
@@ -318,6 +320,7 @@ typedef struct cycle_args {
     const char *cycle, *outdir, *cycles_dir, *fixed_events;
     const char *param_files[MAX_PARAM_FILES];
     int n_param_files, quiet, backward, figures;
+    atd_cli_sets sets;
     double interval_s, fixed_step_s, step_s;
 } cycle_args;
 
@@ -331,6 +334,13 @@ static int parse_args(int argc, char **argv, cycle_args *a)
         if (strcmp(arg, "--help") == 0 || strcmp(arg, "-h") == 0) {
             cycle_usage(stdout);
             return ATD_EXIT_OK;
+        }
+        int took = atd_cli_sets_take(&a->sets, "atdrive cycle", argc, argv, &i);
+        if (took != 0) {
+            if (took < 0) {
+                return ATD_EXIT_USAGE;
+            }
+            continue;
         }
         int takes = strcmp(arg, "--vehicle") == 0 || strcmp(arg, "--params") == 0 ||
                     strcmp(arg, "--out") == 0 || strcmp(arg, "--cycles") == 0 ||
@@ -412,7 +422,8 @@ static int parse_args(int argc, char **argv, cycle_args *a)
 }
 
 /* The scenario: the paper's car (the defaults), the parameter files, the cycle. */
-static atd_scenario *build_scenario(atd_ctx *ctx, const cycle_args *a, const atd_cycle *cy)
+static atd_scenario *build_scenario(atd_ctx *ctx, const cycle_args *a, const atd_cycle *cy,
+                                    int *reported)
 {
     atd_scenario *sc = atd_scenario_create(ctx, ATD_SCENARIO_DRIVELINE);
     if (sc == NULL) {
@@ -437,6 +448,10 @@ static atd_scenario *build_scenario(atd_ctx *ctx, const cycle_args *a, const atd
                                       : ATD_FIXED_EVENTS_LOCATED;
         sc->solver.cancel = &atd_cli_interrupted;
         rc = atd_scenario_validate(ctx, sc);
+    }
+    if (rc == ATD_OK && atd_cli_sets_apply(ctx, "atdrive cycle", &a->sets, NULL, sc) != ATD_OK) {
+        *reported = 1;
+        rc = ATD_ERR_INVALID;
     }
     if (rc != ATD_OK) {
         atd_scenario_destroy(sc);
@@ -698,9 +713,12 @@ static int run_one(const cycle_args *a, const char *cycle, atd_cycle_span *whole
         return ATD_EXIT_FAIL;
     }
     atd_cycle *cy = atd_cycle_load(ctx, path);
-    atd_scenario *sc = cy != NULL ? build_scenario(ctx, a, cy) : NULL;
+    int reported = 0;
+    atd_scenario *sc = cy != NULL ? build_scenario(ctx, a, cy, &reported) : NULL;
     if (sc == NULL) {
-        atd_cli_report(ctx);
+        if (!reported) {
+            atd_cli_report(ctx);
+        }
         atd_cycle_destroy(cy);
         atd_ctx_destroy(ctx);
         return ATD_EXIT_FAIL;

@@ -13,6 +13,7 @@
 #include "atdrive/scenario.h"
 #include "atdrive/status.h"
 #include "cli.h"
+#include "cli_set.h"
 #include "cli_output.h"
 #include "converter_export.h"
 #include "converter_map.h"
@@ -32,7 +33,8 @@ static void map_usage(FILE *f)
 {
     fprintf(f, "usage: atdrive map [--params FILE] [--pump-speed-rpm N] [--sr-min A] [--sr-max B]\n"
                "                   [--sr-step C] [--out FILE] [--format csv|mat]\n"
-               "                   [--export vecto|simscape|modelica|csv|json]\n\n"
+               "                   [--export vecto|simscape|modelica|csv|json]\n"
+               "                   [--set converter.KEY=VALUE]...\n\n"
                "Steady-state converter characteristic (TR, K, efficiency, speeds, torques, flow,\n"
                "stator) over the speed ratio, from the steady equations with the stator\n"
                "one-way-clutch logic. Defaults: Honda CR-V converter, 2000 rpm, SR 0 to 2 in\n"
@@ -52,7 +54,9 @@ static void map_usage(FILE *f)
                "(a MATLAB script of the Torque Converter block's two-mode vectors; with\n"
                "--format mat a MAT file with the structs tc_drive and tc_coast), modelica (a\n"
                "CombiTable text file), csv, json. What each format gets where a quantity is\n"
-               "undefined, and the documentation each follows: docs/file-formats.md section 8a.\n");
+               "undefined, and the documentation each follows: docs/file-formats.md section 8a.\n"
+               "--set converter.KEY=VALUE sets a converter parameter over the defaults or the\n"
+               "--params file (repeatable), checked as in a file.\n");
 }
 
 /* One row on standard output, each number as the CSV file writes it (the shortest text that
@@ -191,6 +195,7 @@ static int map_command(int argc, char **argv, int parse_only)
     const char *params = NULL, *out = NULL;
     double rpm = 2000.0, sr_min = 0.0, sr_max = 2.0, sr_step = 0.01;
     int mat = 0, exporting = 0;
+    atd_cli_sets sets = {.n = 0};
     atd_export_format efmt = ATD_EXPORT_CSV;
     /* Every option takes a value (--help ends the parsing). */
     for (int i = 1; i < argc; i += 2) {
@@ -200,6 +205,11 @@ static int map_command(int argc, char **argv, int parse_only)
         if (strcmp(a, "--help") == 0) {
             map_usage(stdout);
             return ATD_EXIT_OK;
+        } else if (strcmp(a, "--set") == 0) {
+            int j = i;
+            if (atd_cli_sets_take(&sets, "atdrive map", argc, argv, &j) < 0) {
+                return ATD_EXIT_USAGE;
+            }
         } else if (strcmp(a, "--params") == 0 && val) {
             params = val;
         } else if (strcmp(a, "--out") == 0 && val) {
@@ -272,6 +282,10 @@ static int map_command(int argc, char **argv, int parse_only)
     int rc = ATD_OK;
     if (params) {
         rc = atd_params_load(ctx, params, atd_converter_param_table(), &p);
+    }
+    if (rc == ATD_OK && atd_cli_sets_apply_converter(ctx, "atdrive map", &sets, &p) != ATD_OK) {
+        atd_ctx_destroy(ctx);
+        return ATD_EXIT_FAIL;
     }
     if (rc == ATD_OK) {
         rc = atd_converter_init(ctx, &tc, &p);

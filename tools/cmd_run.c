@@ -26,6 +26,7 @@
 #include "atdrive/scenario.h"
 #include "atdrive/status.h"
 #include "cli.h"
+#include "cli_set.h"
 #include "cli_output.h"
 #include "io/output.h"
 #include "writers/csv.h"
@@ -444,7 +445,8 @@ static void run_usage(FILE *f)
 {
     fprintf(f, "usage: atdrive run FILE [--out DIR] [--format csv|mat] [--columns LIST]\n"
                "                         [--every N] [--interval S] [--fixed-step H]\n"
-               "                         [--fixed-events located|grid] [--quiet]\n\n"
+               "                         [--fixed-events located|grid] [--set KEY=VALUE]...\n"
+               "                         [--quiet]\n\n"
                "Runs the scenario FILE and writes DIR/<scenario name>.csv (default DIR: .):\n"
                "one row per output interval plus one before and one after every event. Prints\n"
                "the mode events, the final state, solver counters and the energy audit.\n"
@@ -470,7 +472,8 @@ static void run_usage(FILE *f)
                "Runge-Kutta, step H seconds) instead of CVODE.\n"
                "--fixed-events located (default) locates state events inside the steps; grid\n"
                "handles them at the end of the step that detects them (up to one step late,\n"
-               "a bounded cost per step). Only with --fixed-step.\n");
+               "a bounded cost per step). Only with --fixed-step.\n"
+               ATD_CLI_SET_HELP);
 }
 
 static void print_summary(const atd_scenario *sc, const atd_run_result *r, const atd_var *vars,
@@ -531,7 +534,15 @@ static int run_command(int argc, char **argv, int parse_only)
     int quiet = 0, mat = 0;
     double fixed_step_s = 0.0, every = 1.0, interval_s = 0.0;
     const char *fixed_events = NULL;
+    atd_cli_sets sets = {.n = 0};
     for (int i = 1; i < argc; i++) {
+        int took = atd_cli_sets_take(&sets, "atdrive run", argc, argv, &i);
+        if (took != 0) {
+            if (took < 0) {
+                return ATD_EXIT_USAGE;
+            }
+            continue;
+        }
         if (strcmp(argv[i], "--help") == 0) {
             run_usage(stdout);
             return ATD_EXIT_OK;
@@ -609,6 +620,11 @@ static int run_command(int argc, char **argv, int parse_only)
     atd_scenario *sc = atd_scenario_load(ctx, file);
     if (sc == NULL) {
         atd_cli_report(ctx);
+        atd_ctx_destroy(ctx);
+        return ATD_EXIT_FAIL;
+    }
+    if (atd_cli_sets_apply(ctx, "atdrive run", &sets, NULL, sc) != ATD_OK) {
+        atd_scenario_destroy(sc);
         atd_ctx_destroy(ctx);
         return ATD_EXIT_FAIL;
     }

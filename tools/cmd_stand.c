@@ -17,6 +17,7 @@
 #include "atdrive/scenario.h"
 #include "atdrive/status.h"
 #include "cli.h"
+#include "cli_set.h"
 #include "cli_output.h"
 #include "converter_stand.h"
 
@@ -27,7 +28,8 @@ static void stand_usage(FILE *f)
     fprintf(f,
             "usage: atdrive stand [--params FILE] [--pump-speeds-rpm N,N,...]\n"
             "                     [--pump-torques-Nm T,T,...] [--sr-max B] [--sr-step C]\n"
-            "                     [--step-Nm FROM,TO] [--tipout-Nm FROM,TO] [--no-transient]\n\n"
+            "                     [--step-Nm FROM,TO] [--tipout-Nm FROM,TO] [--no-transient]\n"
+            "                     [--set converter.KEY=VALUE]...\n\n"
             "Virtual converter test stand (SAE J643 style). Steady: the characteristic over\n"
             "drive (SR 0 to the free-wheel region) and coast (SR > 1) at each pump speed\n"
             "(default 1000,2000,3000 rpm) and each input torque (default 50,100,200 N m):\n"
@@ -37,7 +39,9 @@ static void stand_usage(FILE *f)
             "torque step (default 50,100 N m) and a tip-out (default 100,10 N m) at t = 0.1 s:\n"
             "turbine torque, flow and pump speed, each with its 63 %% time and a fitted\n"
             "first-order time constant. Defaults: Honda CR-V converter, SR 0 to 2 in steps\n"
-            "of 0.001. Report on standard output; docs/converter-workbench.md.\n");
+            "of 0.001. Report on standard output; docs/converter-workbench.md.\n"
+            "--set converter.KEY=VALUE sets a converter parameter over the defaults or the\n"
+            "--params file (repeatable), checked as in a file.\n");
 }
 
 /* A comma-separated list of up to STAND_MAX_LIST numbers in [lo, hi]; -1 after a message. */
@@ -106,6 +110,7 @@ int atd_cmd_stand(int argc, char **argv)
     size_t nspeeds = 3, ntorques = 3, nstep = 2, ntip = 2;
     double sr_max = 2.0, sr_step = 0.001;
     int transient = 1;
+    atd_cli_sets sets = {.n = 0};
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         const char *val = i + 1 < argc ? argv[i + 1] : NULL;
@@ -116,6 +121,9 @@ int atd_cmd_stand(int argc, char **argv)
         } else if (strcmp(a, "--no-transient") == 0) {
             transient = 0;
             continue;
+        } else if (strcmp(a, "--set") == 0) {
+            int j = i;
+            bad = atd_cli_sets_take(&sets, "atdrive stand", argc, argv, &j) < 0;
         } else if (strcmp(a, "--params") == 0 && val) {
             params = val;
         } else if (strcmp(a, "--pump-speeds-rpm") == 0) {
@@ -150,6 +158,10 @@ int atd_cmd_stand(int argc, char **argv)
     int rc = ATD_OK;
     if (params) {
         rc = atd_params_load(ctx, params, atd_converter_param_table(), &p);
+    }
+    if (rc == ATD_OK && atd_cli_sets_apply_converter(ctx, "atdrive stand", &sets, &p) != ATD_OK) {
+        atd_ctx_destroy(ctx);
+        return ATD_EXIT_FAIL;
     }
     if (rc == ATD_OK) {
         rc = atd_converter_init(ctx, &tc, &p);

@@ -83,11 +83,29 @@ ATD_API int atd_assembly_set_params(atd_assembly *a, size_t n, const char *const
                                     const double *values);
 /** The same names and units on a scenario, before an assembly is built from it (a batch
  *  variant, atdrive/batch.h): a set is checked against the table's range; the component's
- *  own rules are checked when the assembly is created. */
+ *  own rules are checked when the assembly is created. A scenario also has its own scalar
+ *  keys, named as in the files: the top level ("duration_s", "output_interval_s",
+ *  "t_start_s"), "solver.<key>", and for its kind "rig.<key>", "rig.lockup.<key>" or
+ *  "driveline.<key>" ("driveline.lockup_enabled", a boolean: 0 or 1). The profiles are not
+ *  parameters (they are set in the files or in code). */
 ATD_API int atd_scenario_get_param(atd_ctx *ctx, const atd_scenario *s, const char *name,
                                    double *value);
 ATD_API int atd_scenario_set_param(atd_ctx *ctx, atd_scenario *s, const char *name,
                                    double value);
+/** Sets a scenario's parameter from its value written as in the files (`atdrive --set
+ *  KEY=VALUE`): a number for a real, an integer for an integer key (ATD_ERR_TYPE for "1.5"),
+ *  true or false for a boolean (not 1 or 0), and for the keys whose values are names
+ *  ("rig.start", "rig.lockup.trigger", "driveline.start") and for "name" the name. The
+ *  messages are the files' ("vehicle.mass_kg = -5: out of range; allowed (0, 1e+05] kg",
+ *  ATD_ERR_NONFINITE for "inf"), without a file and line. On failure s is unchanged. The
+ *  rules between values are atd_scenario_validate's. */
+ATD_API int atd_scenario_set_param_text(atd_ctx *ctx, atd_scenario *s, const char *name,
+                                        const char *text);
+
+/** Whether scenario s can start as a run would start it: atd_scenario_validate, then the
+ *  assembly built and its initial state, derivatives and Jacobian at t_start_s computed and
+ *  finite (what `atdrive check` tries for a file). ATD_OK, or the status with the message. */
+ATD_API int atd_scenario_try_start(atd_ctx *ctx, const atd_scenario *s);
 
 /** Summary of a run. */
 typedef struct atd_run_result {

@@ -236,3 +236,10 @@ int atd_assembly_try_start(atd_ctx *ctx, const atd_scenario *s)
     atd_assembly_destroy(a);
     return rc;
 }
+
+int atd_scenario_try_start(atd_ctx *ctx, const atd_scenario *s)
+{
+    int rc = s != NULL ? atd_scenario_validate(ctx, s)
+                       : atd_ctx_error(ctx, ATD_ERR_INVALID, "atd_scenario_try_start: no scenario");
+    return rc == ATD_OK ? atd_assembly_try_start(ctx, s) : rc;
+}

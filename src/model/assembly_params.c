@@ -7,6 +7,7 @@
  * copy of the scenario, checks each against its table's range, and builds the assembly anew
  * from the copy with the checks of atd_assembly_create; only when all of that succeeds does
  * the new build replace the old one. */
+#include <ctype.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -29,9 +30,11 @@ static int has_group(atd_scenario_kind kind, const param_group *g)
     return g->in_rig || kind == ATD_SCENARIO_DRIVELINE;
 }
 
-/* One scalar parameter: its group, descriptor and element (0 for a scalar). */
+/* One scalar parameter: its group's name, where the group's struct lies in atd_scenario,
+ * its descriptor and element (0 for a scalar). */
 typedef struct param_ref {
-    const param_group *group;
+    const char *group;
+    size_t base;
     const atd_param_desc *desc;
     size_t element;
 } param_ref;
@@ -62,7 +65,7 @@ static int scenario_ref_at(const atd_scenario *s, size_t index, param_ref *ref)
         for (size_t i = 0; i < t->count; i++) {
             size_t n = desc_scalars(s, g, &t->entries[i]);
             if (index < k + n) {
-                *ref = (param_ref){g, &t->entries[i], index - k};
+                *ref = (param_ref){t->group, g->offset, &t->entries[i], index - k};
                 return 1;
             }
             k += n;
@@ -103,9 +106,9 @@ size_t atd_assembly_param_count(const atd_assembly *a)
 static void ref_name(const param_ref *r, char *buf, size_t len)
 {
     if (r->desc->kind == ATD_PARAM_REAL_ARRAY) {
-        snprintf(buf, len, "%s.%s[%zu]", r->group->table()->group, r->desc->key, r->element);
+        snprintf(buf, len, "%s.%s[%zu]", r->group, r->desc->key, r->element);
     } else {
-        snprintf(buf, len, "%s.%s", r->group->table()->group, r->desc->key);
+        snprintf(buf, len, "%s%s%s", r->group, r->group[0] != '\0' ? "." : "", r->desc->key);
     }
 }
 
@@ -232,7 +235,7 @@ int atd_assembly_param_index(const atd_assembly *a, const char *name, size_t *in
 /* Where the value of r is stored in an atd_scenario: the byte offset. */
 static size_t ref_offset(const param_ref *r)
 {
-    size_t at = r->group->offset + r->desc->offset;
+    size_t at = r->base + r->desc->offset;
     if (r->desc->kind == ATD_PARAM_REAL_ARRAY) {
         at += r->element * sizeof(double);
     }
@@ -247,6 +250,11 @@ static double get_value(const param_ref *r, const atd_scenario *s)
         int iv;
         memcpy(&iv, p, sizeof iv);
         return (double)iv;
+    }
+    if (r->desc->kind == ATD_PARAM_LONG) {
+        long lv;
+        memcpy(&lv, p, sizeof lv);
+        return (double)lv;
     }
     double v;
     memcpy(&v, p, sizeof v);
@@ -274,7 +282,7 @@ int atd_assembly_get_param(const atd_assembly *a, const char *name, double *valu
 static int put_value(atd_ctx *ctx, const param_ref *r, double value, atd_scenario *s)
 {
     const atd_param_desc *d = r->desc;
-    const char *group = r->group->table()->group;
+    const char *group = r->group;
     char where[64] = "";
     if (d->kind == ATD_PARAM_REAL_ARRAY) {
         snprintf(where, sizeof where, "element %zu of ", r->element);
@@ -284,13 +292,19 @@ static int put_value(atd_ctx *ctx, const param_ref *r, double value, atd_scenari
         return rc;
     }
     unsigned char *p = (unsigned char *)s + ref_offset(r);
-    if (d->kind == ATD_PARAM_INT || d->kind == ATD_PARAM_BOOL) {
+    if (d->kind == ATD_PARAM_INT || d->kind == ATD_PARAM_BOOL || d->kind == ATD_PARAM_LONG) {
         if (value != floor(value)) {
-            return atd_ctx_error(ctx, ATD_ERR_TYPE, "%s.%s = %.9g: expected %s", group, d->key,
-                                 value, d->kind == ATD_PARAM_BOOL ? "0 or 1" : "an integer");
+            return atd_ctx_error(ctx, ATD_ERR_TYPE, "%s%s%s = %.9g: expected %s", group,
+                                 group[0] != '\0' ? "." : "", d->key, value,
+                                 d->kind == ATD_PARAM_BOOL ? "0 or 1" : "an integer");
         }
-        int iv = (int)value;
-        memcpy(p, &iv, sizeof iv);
+        if (d->kind == ATD_PARAM_LONG) {
+            long lv = (long)value;
+            memcpy(p, &lv, sizeof lv);
+        } else {
+            int iv = (int)value;
+            memcpy(p, &iv, sizeof iv);
+        }
     } else {
         double v = value * d->scale; /* as the file reader converts */
         memcpy(p, &v, sizeof v);
@@ -383,13 +397,70 @@ int atd_assembly_set_params(atd_assembly *a, size_t n, const char *const *names,
 
 /* ---- the same on a scenario ------------------------------------------------------------ */
 
+/* A scenario has, besides its components' parameters, its own scalar keys (the tables of
+ * src/model/scenario.c and the solver's): top level ("duration_s"), "solver.rtol", the rig's
+ * or the driveline's ("driveline.lockup_enabled", "rig.lockup.speed_ratio"). They are
+ * settable on a scenario, not on an assembly (whose enumeration is that of its components, an
+ * FMU's value references). */
+typedef struct own_section {
+    const atd_param_table *(*table)(void);
+    size_t base;
+    int kind; /* -1: every kind, else the atd_scenario_kind that has it */
+} own_section;
+
+static const own_section own_sections[] = {
+    {atd_scenario_top_table, 0, -1},
+    {atd_scenario_solver_table, offsetof(atd_scenario, solver), -1},
+    {atd_scenario_rig_table, offsetof(atd_scenario, rig), ATD_SCENARIO_RIG},
+    {atd_scenario_rig_lockup_table, offsetof(atd_scenario, rig), ATD_SCENARIO_RIG},
+    {atd_scenario_driveline_table, offsetof(atd_scenario, driveline), ATD_SCENARIO_DRIVELINE},
+};
+
+/* The scenario's own key called name into *ref; 0 when it has none of that name. */
+static int own_ref_named(const atd_scenario *s, const char *name, param_ref *ref)
+{
+    for (size_t k = 0; k < sizeof own_sections / sizeof own_sections[0]; k++) {
+        const own_section *o = &own_sections[k];
+        if (o->kind >= 0 && o->kind != (int)s->kind) {
+            continue;
+        }
+        const atd_param_table *t = o->table();
+        size_t glen = strlen(t->group);
+        const char *key = name;
+        if (glen > 0) {
+            if (strncmp(name, t->group, glen) != 0 || name[glen] != '.') {
+                continue;
+            }
+            key = name + glen + 1;
+        }
+        const atd_param_desc *d = atd_param_find(t, key);
+        if (d != NULL && d->kind != ATD_PARAM_REAL_ARRAY) {
+            *ref = (param_ref){t->group, o->base, d, 0};
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* Any parameter of s called name: a component's, else one of the scenario's own keys. */
+static int scenario_any_named(atd_ctx *ctx, const atd_scenario *s, const char *name,
+                              param_ref *ref)
+{
+    if (s == NULL) {
+        return atd_ctx_error(ctx, ATD_ERR_INVALID, "no scenario");
+    }
+    if (name != NULL && own_ref_named(s, name, ref)) {
+        return ATD_OK;
+    }
+    size_t index;
+    return scenario_ref_named(ctx, s, name, &index, ref);
+}
+
 int atd_scenario_get_param(atd_ctx *ctx, const atd_scenario *s, const char *name,
                            double *value)
 {
-    size_t index;
     param_ref r;
-    int rc = s != NULL ? scenario_ref_named(ctx, s, name, &index, &r)
-                       : atd_ctx_error(ctx, ATD_ERR_INVALID, "atd_scenario_get_param: no scenario");
+    int rc = scenario_any_named(ctx, s, name, &r);
     if (rc == ATD_OK) {
         *value = get_value(&r, s);
     }
@@ -398,9 +469,116 @@ int atd_scenario_get_param(atd_ctx *ctx, const atd_scenario *s, const char *name
 
 int atd_scenario_set_param(atd_ctx *ctx, atd_scenario *s, const char *name, double value)
 {
-    size_t index;
     param_ref r;
-    int rc = s != NULL ? scenario_ref_named(ctx, s, name, &index, &r)
-                       : atd_ctx_error(ctx, ATD_ERR_INVALID, "atd_scenario_set_param: no scenario");
+    int rc = scenario_any_named(ctx, s, name, &r);
     return rc == ATD_OK ? put_value(ctx, &r, value, s) : rc;
+}
+
+/* ---- values written as text ------------------------------------------------------------ */
+
+/* The scenario's keys whose values are names, as in the files. */
+typedef struct choice_key {
+    const char *name;
+    int kind; /* the atd_scenario_kind that has it */
+    size_t offset;
+    const char *const *names;
+    const int *values;
+    size_t n;
+} choice_key;
+
+static const char *const rig_starts[] = {"stall", "state"};
+static const int rig_start_values[] = {ATD_RIG_START_STALL, ATD_RIG_START_STATE};
+static const char *const triggers[] = {"never", "speed_ratio", "time", "command"};
+static const int trigger_values[] = {ATD_LOCKUP_NEVER, ATD_LOCKUP_AT_SPEED_RATIO,
+                                     ATD_LOCKUP_AT_TIME, ATD_LOCKUP_BY_COMMAND};
+static const char *const dl_starts[] = {"idle_drive", "rolling_neutral"};
+static const int dl_start_values[] = {ATD_DRIVELINE_START_IDLE_DRIVE,
+                                      ATD_DRIVELINE_START_ROLLING_NEUTRAL};
+
+static const choice_key choice_keys[] = {
+    {"rig.start", ATD_SCENARIO_RIG, offsetof(atd_scenario, rig.start), rig_starts,
+     rig_start_values, 2},
+    {"rig.lockup.trigger", ATD_SCENARIO_RIG, offsetof(atd_scenario, rig.lockup_trigger),
+     triggers, trigger_values, 4},
+    {"driveline.start", ATD_SCENARIO_DRIVELINE, offsetof(atd_scenario, driveline.start),
+     dl_starts, dl_start_values, 2},
+};
+
+/* The text of value `text` as the files write it, for messages: quoted, cut at 60 bytes. */
+static void shown_text(const char *text, char *buf, size_t len)
+{
+    snprintf(buf, len, "%.60s%s", text, strlen(text) > 60 ? "..." : "");
+}
+
+static int set_choice(atd_ctx *ctx, atd_scenario *s, const choice_key *c, const char *text)
+{
+    char allowed[160] = "";
+    size_t used = 0;
+    for (size_t i = 0; i < c->n; i++) {
+        if (strcmp(text, c->names[i]) == 0) {
+            int v = c->values[i];
+            memcpy((unsigned char *)s + c->offset, &v, sizeof v);
+            return ATD_OK;
+        }
+        int w = snprintf(allowed + used, sizeof allowed - used, "%s\"%s\"", i ? ", " : "",
+                         c->names[i]);
+        used += w > 0 && (size_t)w < sizeof allowed - used ? (size_t)w : 0;
+    }
+    char shown[80];
+    shown_text(text, shown, sizeof shown);
+    return atd_ctx_error(ctx, ATD_ERR_RANGE, "%s = \"%s\": not an allowed value; allowed values %s",
+                         c->name, shown, allowed);
+}
+
+int atd_scenario_set_param_text(atd_ctx *ctx, atd_scenario *s, const char *name,
+                                const char *text)
+{
+    if (s == NULL || name == NULL || text == NULL) {
+        return atd_ctx_error(ctx, ATD_ERR_INVALID, "atd_scenario_set_param_text: no %s",
+                             s == NULL ? "scenario" : name == NULL ? "name" : "value");
+    }
+    for (size_t k = 0; k < sizeof choice_keys / sizeof choice_keys[0]; k++) {
+        if (strcmp(name, choice_keys[k].name) == 0 && (int)s->kind == choice_keys[k].kind) {
+            return set_choice(ctx, s, &choice_keys[k], text);
+        }
+    }
+    if (strcmp(name, "name") == 0) {
+        if (!atd_scenario_name_valid(text)) {
+            char shown[80];
+            shown_text(text, shown, sizeof shown);
+            return atd_ctx_error(ctx, ATD_ERR_RANGE, "name = \"%s\": not a valid name; allowed %s",
+                                 shown, ATD_SCENARIO_NAME_RULE);
+        }
+        snprintf(s->name, sizeof s->name, "%s", text);
+        return ATD_OK;
+    }
+    param_ref r;
+    int rc = scenario_any_named(ctx, s, name, &r);
+    if (rc != ATD_OK) {
+        return rc;
+    }
+    const atd_param_desc *d = r.desc;
+    char range[128], shown[80];
+    shown_text(text, shown, sizeof shown);
+    atd_param_range_text(d, range, sizeof range);
+    if (d->kind == ATD_PARAM_BOOL) {
+        /* As in the files: true or false, not 1 or 0. */
+        if (strcmp(text, "true") != 0 && strcmp(text, "false") != 0) {
+            return atd_ctx_error(ctx, ATD_ERR_TYPE, "%s = %s: expected a boolean; allowed true or "
+                                 "false", name, shown);
+        }
+        return put_value(ctx, &r, strcmp(text, "true") == 0 ? 1.0 : 0.0, s);
+    }
+    char *end = NULL;
+    double v = strtod(text, &end);
+    if (end == text || *end != '\0' || isspace((unsigned char)text[0])) {
+        return atd_ctx_error(ctx, ATD_ERR_TYPE, "%s = %s: expected %s; allowed %s", name,
+                             shown, d->kind == ATD_PARAM_REAL || d->kind == ATD_PARAM_REAL_ARRAY
+                                        ? "a number" : "an integer", range);
+    }
+    if ((d->kind == ATD_PARAM_INT || d->kind == ATD_PARAM_LONG) && isfinite(v) && v != floor(v)) {
+        return atd_ctx_error(ctx, ATD_ERR_TYPE, "%s = %s: expected an integer; allowed %s", name,
+                             shown, range);
+    }
+    return put_value(ctx, &r, v, s);
 }

@@ -377,6 +377,85 @@ static void test_batch_sweep(atd_ctx *ctx)
     atd_scenario_destroy(s);
 }
 
+/* ---- a scenario's own keys and values written as text (--set) --------------------------- */
+
+static void test_text_values(atd_ctx *ctx)
+{
+    atd_scenario *s = load_src(ctx, "scenarios/fig07_accel_lockup.cfg");
+    ATD_CHECK(s != NULL);
+    if (s == NULL) {
+        return;
+    }
+    double v = -1.0;
+    /* The scenario's own keys: a boolean, a real in a converted unit, a solver long. */
+    ATD_CHECK_STATUS(atd_scenario_get_param(ctx, s, "driveline.lockup_enabled", &v), ATD_OK);
+    ATD_CHECK(v == 1.0);
+    ATD_CHECK_STATUS(atd_scenario_set_param_text(ctx, s, "driveline.lockup_enabled", "false"),
+                     ATD_OK);
+    ATD_CHECK(s->driveline.lockup_enabled == 0);
+    ATD_CHECK_STATUS(atd_scenario_set_param_text(ctx, s, "driveline.lockup_enabled", "1"),
+                     ATD_ERR_TYPE);
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "true or false"));
+    atd_ctx_clear(ctx);
+    ATD_CHECK(s->driveline.lockup_enabled == 0);
+    ATD_CHECK_STATUS(atd_scenario_set_param_text(ctx, s, "solver.max_num_steps", "5000"), ATD_OK);
+    ATD_CHECK(s->solver.max_num_steps == 5000);
+    ATD_CHECK_STATUS(atd_scenario_set_param_text(ctx, s, "duration_s", "12.5"), ATD_OK);
+    ATD_CHECK(s->duration_s == 12.5);
+    ATD_CHECK_STATUS(atd_scenario_set_param_text(ctx, s, "duration_s", "0"), ATD_ERR_RANGE);
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "duration_s = 0: out of range; allowed (0,"));
+    atd_ctx_clear(ctx);
+    /* A rig key does not exist in a driveline. */
+    ATD_CHECK_STATUS(atd_scenario_set_param_text(ctx, s, "rig.turbine_load_Nm", "-5"),
+                     ATD_ERR_UNKNOWN_KEY);
+    atd_ctx_clear(ctx);
+    /* Components: the file's unit and conversion, integers, non-finite values. */
+    ATD_CHECK_STATUS(atd_scenario_set_param_text(ctx, s, "converter.stator_exit_angle_deg", "62"),
+                     ATD_OK);
+    ATD_CHECK(s->converter.stator_exit_angle_rad == 62.0 * (3.14159265358979323846 / 180.0));
+    ATD_CHECK_STATUS(atd_scenario_set_param_text(ctx, s, "gearbox.lockup_min_gear", "2"), ATD_OK);
+    ATD_CHECK(s->gearbox.lockup_min_gear == 2);
+    ATD_CHECK_STATUS(atd_scenario_set_param_text(ctx, s, "gearbox.lockup_min_gear", "2.5"),
+                     ATD_ERR_TYPE);
+    atd_ctx_clear(ctx);
+    ATD_CHECK_STATUS(atd_scenario_set_param_text(ctx, s, "vehicle.mass_kg", "inf"),
+                     ATD_ERR_NONFINITE);
+    atd_ctx_clear(ctx);
+    ATD_CHECK_STATUS(atd_scenario_set_param_text(ctx, s, "vehicle.mass_kg", "12abc"),
+                     ATD_ERR_TYPE);
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "vehicle.mass_kg = 12abc: expected a number"));
+    atd_ctx_clear(ctx);
+    /* Names. */
+    ATD_CHECK_STATUS(atd_scenario_set_param_text(ctx, s, "driveline.start", "rolling"),
+                     ATD_ERR_RANGE);
+    ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "\"idle_drive\", \"rolling_neutral\""));
+    atd_ctx_clear(ctx);
+    ATD_CHECK_STATUS(atd_scenario_set_param_text(ctx, s, "name", "variant_7"), ATD_OK);
+    ATD_CHECK(strcmp(s->name, "variant_7") == 0);
+    ATD_CHECK_STATUS(atd_scenario_set_param_text(ctx, s, "name", "a/b"), ATD_ERR_RANGE);
+    atd_ctx_clear(ctx);
+    ATD_CHECK_STATUS(atd_scenario_validate(ctx, s), ATD_OK);
+    atd_scenario_destroy(s);
+
+    atd_scenario *r = load_src(ctx, "scenarios/fig04_rig_lockup.cfg");
+    ATD_CHECK(r != NULL);
+    if (r != NULL) {
+        ATD_CHECK_STATUS(atd_scenario_set_param_text(ctx, r, "rig.lockup.speed_ratio", "0.8"),
+                         ATD_OK);
+        ATD_CHECK(r->rig.lockup_speed_ratio == 0.8);
+        ATD_CHECK_STATUS(atd_scenario_set_param_text(ctx, r, "rig.turbine_brake", "false"),
+                         ATD_OK);
+        ATD_CHECK(r->rig.turbine_brake == 0);
+        ATD_CHECK_STATUS(atd_scenario_set_param_text(ctx, r, "rig.lockup.trigger", "never"),
+                         ATD_OK);
+        ATD_CHECK(r->rig.lockup_trigger == ATD_LOCKUP_NEVER);
+        ATD_CHECK_STATUS(atd_scenario_set_param_text(ctx, r, "driveline.lockup_enabled", "true"),
+                         ATD_ERR_UNKNOWN_KEY);
+        atd_ctx_clear(ctx);
+        atd_scenario_destroy(r);
+    }
+}
+
 int main(void)
 {
     atd_ctx *ctx = atd_ctx_create();
@@ -389,6 +468,7 @@ int main(void)
     test_set_equals_file(ctx);
     test_inputs_kept(ctx);
     test_batch_sweep(ctx);
+    test_text_values(ctx);
     atd_ctx_destroy(ctx);
     ATD_TEST_END();
 }
