@@ -146,7 +146,10 @@ target_link_libraries(atdrive_writers INTERFACE atdrive_writers_lib PkgConfig::P
 file(GLOB ATD_CLI_SOURCES CONFIGURE_DEPENDS tools/*.c)
 list(REMOVE_ITEM ATD_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/tools/atdrive.c)
 set(ATD_CLI_LIGHT_SOURCES ${ATD_CLI_SOURCES})
-list(FILTER ATD_CLI_LIGHT_SOURCES EXCLUDE REGEX "/tools/(paper_[a-z]+|cycle_figures|cmd_plot)\\.c$")
+list(FILTER ATD_CLI_LIGHT_SOURCES EXCLUDE REGEX "/tools/(paper_[a-z]+|cycle_figures|cmd_plot|cmd_sweep|sweep_[a-z]+)\\.c$")
+# atdrive sweep runs over MPI ranks when CMake finds MPI (Debian: libopenmpi-dev); without it
+# the command runs on one machine. Only atdrive-full (which runs `sweep`) links it.
+find_package(MPI COMPONENTS C)
 # `atdrive paper` finds the paper's scenario files in the source tree it was built from;
 # installed, it runs as libexec/atdrive/atdrive-full, and ATD_SCENARIO_DIR_FROM_EXE is the
 # installed scenario folder relative to that executable's folder.
@@ -171,6 +174,11 @@ foreach(variant full light)
     set_target_properties(${target} PROPERTIES EXPORT_COMPILE_COMMANDS OFF)
   endif()
   target_compile_options(${target} PRIVATE ${ATD_WARNINGS})
+  if(variant STREQUAL "full" AND MPI_C_FOUND)
+    target_link_libraries(${target} PUBLIC MPI::MPI_C)
+    set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/tools/sweep_mpi.c TARGET_DIRECTORY ${target}
+                 APPEND PROPERTY COMPILE_DEFINITIONS ATD_HAVE_MPI)
+  endif()
   target_include_directories(${target} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/tools
                              PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_link_libraries(${target} PUBLIC atdrive_writers_lib atdrive_static PkgConfig::GSL)

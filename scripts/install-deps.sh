@@ -5,9 +5,12 @@ set -eu
 
 # The figures are drawn by PLplot's cairo driver in DejaVu Sans (their layout assumes its
 # metrics); the test suite, built by default, decodes the PNGs it checks with libpng;
-# atdrive fit uses GSL's nonlinear least squares (libgsl-dev).
+# atdrive fit uses GSL's nonlinear least squares (libgsl-dev), atdrive sweep its Sobol
+# sequence and random numbers; atdrive sweep runs over MPI ranks with Open MPI
+# (libopenmpi-dev; openmpi-bin for mpirun, which the sweep test uses).
 packages="build-essential cmake pkg-config libsundials-dev libconfig-dev libplplot-dev
-plplot-driver-cairo libmatio-dev fonts-dejavu-core libpng-dev libgsl-dev"
+plplot-driver-cairo libmatio-dev fonts-dejavu-core libpng-dev libgsl-dev libopenmpi-dev
+openmpi-bin"
 
 # Optional groups: "test" adds what the test suite's checks use beyond the build: headless
 # Chromium renders report.html (the test fails in CI without it); valgrind runs the paper

@@ -4,7 +4,7 @@
  * ATD_CLI_LIGHT it is `atdrive`: the program run by the user, which links neither PLplot nor
  * matio, so that run, map and check with CSV, --help and --version do not load the fifty
  * shared libraries those pull in (HDF5, curl, Kerberos, ...). It hands the commands that draw
- * or write MAT files (paper, plot, cycle with `--figures`, run and map with `--format mat`)
+ * or write MAT files (paper, plot, sweep, cycle with `--figures`, run and map with `--format mat`)
  * to `atdrive-full`, the
  * same program with every command, by execv(): the process keeps its pid, its arguments,
  * its standard streams and its environment, so that signals reach the command and its exit
@@ -36,7 +36,7 @@
 static int needs_full_tool(int argc, char **argv)
 {
     const char *cmd = argv[1];
-    if (strcmp(cmd, "paper") == 0 || strcmp(cmd, "plot") == 0) {
+    if (strcmp(cmd, "paper") == 0 || strcmp(cmd, "plot") == 0 || strcmp(cmd, "sweep") == 0) {
         return 1;
     }
     if (strcmp(cmd, "cycle") == 0) {
@@ -133,6 +133,7 @@ static void usage(FILE *f)
             "  cycle NAME|FILE [--out D] drive a cycle (udds, hwfet, us06, wltc, nedc): fuel, trace\n"
             "  paper [--out DIR]         run every experiment of the paper: data, figures, report\n"
             "  plot CSV --x COL --y COLS draw columns of a run's CSV as PNG or SVG\n"
+            "  sweep SPEC [--out DIR]    run a sweep file: factors, designs, metrics, one table\n"
             "\n"
             "  atdrive COMMAND --help    options of one command\n"
             "  atdrive --version         version\n",
@@ -210,10 +211,13 @@ static int dispatch(int argc, char **argv)
     if (strcmp(cmd, "plot") == 0) {
         return atd_cmd_plot(argc - 1, argv + 1);
     }
+    if (strcmp(cmd, "sweep") == 0) {
+        return atd_cmd_sweep(argc - 1, argv + 1);
+    }
 #endif
     char shown[256];
     fprintf(stderr,
-            "atdrive: unknown command '%s' (commands: run, map, check, stand, fit, cycle, paper, plot; see atdrive "
+            "atdrive: unknown command '%s' (commands: run, map, check, stand, fit, cycle, paper, plot, sweep; see atdrive "
             "--help)\n",
             atd_text_escape(cmd, shown, sizeof shown));
     return ATD_EXIT_USAGE;

@@ -43,6 +43,27 @@ ATD_API int atd_run_batch(atd_ctx *ctx, const atd_scenario *base, size_t n,
                           atd_variant_fn variant, void *user, int threads,
                           atd_batch_result *results);
 
+/** What a batch calls besides the variant function (atd_run_batch_hooked); each may be NULL. */
+typedef struct atd_batch_hooks {
+    /** Each output row of variant i, on the thread that runs it (several variants at once:
+     *  it may write only to data of variant i); a non-zero return stops that run, as a row
+     *  callback of atd_run_scenario does. With it every variant's run has output rows (its
+     *  output_interval_s), without it none. */
+    int (*row)(void *user, size_t i, double t, const double *y, size_t ny, atd_row_kind kind);
+    /** Variant i has finished with *result (stored at results[i] too): called once per
+     *  variant, one call at a time (under a lock), in the order the variants finish, which
+     *  depends on the schedule: a tool writes its results in index order from here (a
+     *  progress line, a row of a table flushed as soon as its predecessors are). */
+    void (*done)(void *user, size_t i, const atd_batch_result *result);
+    void *user; /**< passed to row and done */
+} atd_batch_hooks;
+
+/** atd_run_batch with hooks (NULL: atd_run_batch itself). The results, and what row sees,
+ *  do not depend on the number of threads. */
+ATD_API int atd_run_batch_hooked(atd_ctx *ctx, const atd_scenario *base, size_t n,
+                                 atd_variant_fn variant, void *user, int threads,
+                                 const atd_batch_hooks *hooks, atd_batch_result *results);
+
 /** Whether the library was built with OpenMP (batches can run in parallel). */
 ATD_API int atd_batch_parallel(void);
 

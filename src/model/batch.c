@@ -16,9 +16,22 @@
 #include "atdrive/batch.h"
 #include "atdrive/status.h"
 
+/* The row callback of variant i: the hook with the variant's index. */
+typedef struct variant_rows {
+    const atd_batch_hooks *hooks;
+    size_t i;
+} variant_rows;
+
+static int variant_row(void *user, double t, const double *y, size_t ny, atd_row_kind kind)
+{
+    const variant_rows *vr = user;
+    return vr->hooks->row(vr->hooks->user, vr->i, t, y, ny, kind);
+}
+
 /* One variant on the thread's own ctx (NULL when it could not be created). */
 static void run_variant(atd_ctx *tctx, const atd_scenario *base, size_t i,
-                        atd_variant_fn variant, void *user, atd_batch_result *res)
+                        atd_variant_fn variant, void *user, const atd_batch_hooks *hooks,
+                        atd_batch_result *res)
 {
     memset(res, 0, sizeof *res);
     if (tctx == NULL) {
@@ -30,7 +43,9 @@ static void run_variant(atd_ctx *tctx, const atd_scenario *base, size_t i,
     atd_scenario s = *base;
     int rc = variant != NULL ? variant(user, i, &s) : ATD_OK;
     if (rc == ATD_OK) {
-        rc = atd_run_scenario(tctx, &s, NULL, NULL, &res->run);
+        variant_rows vr = {hooks, i};
+        int rows = hooks != NULL && hooks->row != NULL;
+        rc = atd_run_scenario(tctx, &s, rows ? variant_row : NULL, rows ? &vr : NULL, &res->run);
     } else if (atd_ctx_status(tctx) == ATD_OK) {
         atd_ctx_error(tctx, rc, "the variant function returned %d", rc);
     }
@@ -51,6 +66,13 @@ int atd_batch_parallel(void)
 
 int atd_run_batch(atd_ctx *ctx, const atd_scenario *base, size_t n, atd_variant_fn variant,
                   void *user, int threads, atd_batch_result *results)
+{
+    return atd_run_batch_hooked(ctx, base, n, variant, user, threads, NULL, results);
+}
+
+int atd_run_batch_hooked(atd_ctx *ctx, const atd_scenario *base, size_t n,
+                         atd_variant_fn variant, void *user, int threads,
+                         const atd_batch_hooks *hooks, atd_batch_result *results)
 {
     if (base == NULL || (n > 0 && results == NULL) || threads < 0) {
         return atd_ctx_error(ctx, ATD_ERR_INVALID,
@@ -75,7 +97,13 @@ int atd_run_batch(atd_ctx *ctx, const atd_scenario *base, size_t n, atd_variant_
 #pragma omp for schedule(dynamic, 1)
 #endif
         for (long i = 0; i < count; i++) {
-            run_variant(tctx, base, (size_t)i, variant, user, &results[i]);
+            run_variant(tctx, base, (size_t)i, variant, user, hooks, &results[i]);
+            if (hooks != NULL && hooks->done != NULL) {
+#ifdef _OPENMP
+#pragma omp critical(atd_batch_done)
+#endif
+                hooks->done(hooks->user, (size_t)i, &results[i]);
+            }
         }
         atd_ctx_destroy(tctx);
     }

@@ -3,6 +3,7 @@
  * two (everything but the wall-clock time compared bit for bit), the same as single runs of
  * the variants, and a failing variant is reported by index without stopping the others. */
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -40,15 +41,82 @@ static int make_variant(void *user, size_t i, atd_scenario *s)
 }
 
 /* Everything of a run result but its wall time. */
+/* The n doubles of a and b are the same bit for bit. */
+static int same_bits(const double *a, const double *b, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        uint64_t x, y;
+        memcpy(&x, &a[i], sizeof x);
+        memcpy(&y, &b[i], sizeof y);
+        if (x != y) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 static int same_result(const atd_batch_result *a, const atd_batch_result *b)
 {
     atd_run_result ra = a->run, rb = b->run;
     ra.wall_s = rb.wall_s = 0.0;
     return a->status == b->status && strcmp(a->message, b->message) == 0 &&
            memcmp(&ra.stats, &rb.stats, sizeof ra.stats) == 0 &&
-           memcmp(ra.final_row, rb.final_row, sizeof ra.final_row) == 0 && ra.ny == rb.ny &&
+           same_bits(ra.final_row, rb.final_row, 64) && ra.ny == rb.ny &&
            ra.audit.residual_J == rb.audit.residual_J && ra.audit.input_J == rb.audit.input_J &&
            ra.t_end_s == rb.t_end_s;
+}
+
+/* The hooks: each variant's rows counted and its last row kept, from the worker threads;
+ * done once per variant. */
+typedef struct hooked {
+    long rows[N_VARIANTS];
+    double last[N_VARIANTS][64];
+    int done[N_VARIANTS];
+    int calls;
+} hooked;
+
+static int count_row(void *user, size_t i, double t, const double *y, size_t ny,
+                     atd_row_kind kind)
+{
+    (void)t;
+    (void)kind;
+    hooked *h = user;
+    h->rows[i]++;
+    memcpy(h->last[i], y, (ny < 64 ? ny : 64) * sizeof *y);
+    return 0;
+}
+
+static void count_done(void *user, size_t i, const atd_batch_result *r)
+{
+    hooked *h = user;
+    h->done[i] += r->status == ATD_OK;
+    h->calls++;
+}
+
+static void test_hooks(atd_ctx *ctx, const atd_scenario *base, variants *v,
+                       const atd_batch_result *one)
+{
+    atd_batch_result *res = calloc(N_VARIANTS, sizeof *res);
+    hooked *h1 = calloc(1, sizeof *h1), *h2 = calloc(1, sizeof *h2);
+    atd_batch_hooks k1 = {count_row, count_done, h1}, k2 = {count_row, count_done, h2};
+    ATD_CHECK_STATUS(atd_run_batch_hooked(ctx, base, N_VARIANTS, make_variant, v, 1, &k1, res),
+                     ATD_OK);
+    ATD_CHECK_STATUS(atd_run_batch_hooked(ctx, base, N_VARIANTS, make_variant, v, 2, &k2, res),
+                     ATD_OK);
+    ATD_CHECK(h1->calls == N_VARIANTS && h2->calls == N_VARIANTS);
+    for (size_t i = 0; i < N_VARIANTS; i++) {
+        ATD_CHECK(h1->done[i] == 1 && h2->done[i] == 1);
+        /* Every row came to the hook; the rows and the last one do not depend on the threads,
+         * and the last is the run's final row. */
+        ATD_CHECK(h1->rows[i] > 100 && h1->rows[i] == (long)res[i].run.stats.rows);
+        ATD_CHECK(h1->rows[i] == h2->rows[i]);
+        ATD_CHECK(same_bits(h1->last[i], h2->last[i], 64));
+        ATD_CHECK(same_bits(h1->last[i], res[i].run.final_row, res[i].run.ny));
+        ATD_CHECK(res[i].run.final_row[0] == one[i].run.final_row[0]);
+    }
+    free(h1);
+    free(h2);
+    free(res);
 }
 
 int main(void)
@@ -86,7 +154,7 @@ int main(void)
     ATD_CHECK(all_same);
     /* The variants differ: heavier cars are slower at the end. */
     ATD_CHECK(one[0].run.final_row[0] == base->duration_s);
-    ATD_CHECK(memcmp(one[0].run.final_row, one[1].run.final_row, sizeof one[0].run.final_row) != 0);
+    ATD_CHECK(!same_bits(one[0].run.final_row, one[1].run.final_row, 64));
 
     /* A variant run on its own gives the batch's result. */
     atd_scenario s3 = *base;
@@ -107,6 +175,9 @@ int main(void)
             ATD_CHECK(same_result(&one[i], &two[i]));
         }
     }
+
+    v->fail_one = 0;
+    test_hooks(ctx, base, v, one);
 
     /* Bad arguments; an empty batch. */
     ATD_CHECK_STATUS(atd_run_batch(ctx, NULL, 1, NULL, NULL, 1, one), ATD_ERR_INVALID);
