@@ -50,6 +50,32 @@ if "$cli" sweep --help | grep -q 'This build: with MPI' && command -v mpirun > /
         "mpirun -np 2 gives another table than the serial run: $(cat "$work/s3.out")"
     check "cmp -s '$work/s1/sweep_small_run4.csv' '$work/s3/sweep_small_run4.csv'" \
         "the series of run 4 differs under MPI"
+    # A rank killed mid-sweep: mpirun ends the job and names the rank; the table keeps the
+    # rows written, and --resume (here on one machine) completes it as if nothing happened.
+    sed 's/samples = 600;/samples = 3000;/; s|"\.\./\.\./scenarios/|"'"$src"'/scenarios/|' \
+        "$sc/sweep_lhs.cfg" > "$work/big.cfg"
+    OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1 \
+        mpirun -np 2 --oversubscribe "$cli" sweep "$work/big.cfg" --out "$work/dead" \
+        > "$work/dead.out" 2>&1 &
+    mpid=$!
+    i=0
+    while [ "$i" -lt 500 ]; do
+        n=$(cat "$work/dead/sweep_lhs.csv" 2> /dev/null | wc -l)
+        [ "$n" -ge 50 ] && break
+        sleep 0.02
+        i=$((i + 1))
+    done
+    victim=$(pgrep -f "^$cli sweep $work/big.cfg" | sort -n | tail -1)
+    [ -n "$victim" ] && kill -9 "$victim"
+    wait "$mpid"
+    mst=$?
+    rows=$(($(wc -l < "$work/dead/sweep_lhs.csv") - 1))
+    check "[ $mst -ne 0 ] && grep -q 'rank 1' '$work/dead.out' && [ $rows -ge 49 ] && [ $rows -lt 3000 ]" \
+        "a killed rank: mpirun exit $mst, $rows rows: $(cat "$work/dead.out")"
+    "$cli" sweep "$work/big.cfg" --out "$work/dead" --resume --quiet
+    "$cli" sweep "$work/big.cfg" --out "$work/bigfull" --quiet
+    check "cmp -s '$work/dead/sweep_lhs.csv' '$work/bigfull/sweep_lhs.csv'" \
+        "the table resumed after a dead rank is not the uninterrupted one"
 else
     echo "note: atdrive-full built without MPI, or no mpirun: the MPI case is not run"
 fi
