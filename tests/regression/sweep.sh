@@ -40,8 +40,9 @@ check "head -1 '$t' | grep -q '^run,converter.stator_exit_angle_deg,gearbox.lock
 check "[ \$(grep -c ',ok,\"\"\$' '$t') -eq 9 ] && [ \$(grep -c ',ATD_ERR_RANGE,\"vehicle.mass_kg = 2000000: out of range' '$t') -eq 9 ]" \
     "9 runs ok and 9 failed with their message expected: $(cat "$t")"
 check "grep -q '18 runs (18 this time, 9 failed)' '$work/s1.out'" "summary: $(cat "$work/s1.out")"
-OMP_NUM_THREADS=2 "$cli" sweep "$sc/sweep_small.cfg" --out "$work/s2" --quiet
+OMP_NUM_THREADS=2 "$cli" sweep "$sc/sweep_small.cfg" --out "$work/s2" --quiet --format mat
 check "cmp -s '$t' '$work/s2/sweep_small.csv'" "2 threads give another table than 1"
+check "head -c 19 '$work/s2/sweep_small.mat' | grep -q 'MATLAB 5.0 MAT-file'" "--format mat wrote no MAT file"
 if "$cli" sweep --help | grep -q 'This build: with MPI' && command -v mpirun > /dev/null 2>&1; then
     OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 \
         mpirun -np 2 --oversubscribe "$cli" sweep "$sc/sweep_small.cfg" --out "$work/s3" \
