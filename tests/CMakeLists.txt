@@ -16,6 +16,11 @@ foreach(src ${ATD_UNIT_TESTS})
   endif()
 endforeach()
 
+# The sweep's designs and Sobol estimators are the tool's own code (tools/sweep_design.c, GSL).
+target_sources(test_sweep_design PRIVATE ${PROJECT_SOURCE_DIR}/tools/sweep_design.c)
+target_include_directories(test_sweep_design PRIVATE ${PROJECT_SOURCE_DIR}/tools)
+target_link_libraries(test_sweep_design PRIVATE PkgConfig::GSL)
+
 # The randomized driving campaign: 500 random scenarios of seed 1 with each solver (CVODE,
 # the fixed-step mode with events located and at the grid). Under the sanitizers, which run
 # about four times slower, the first 100 of the same scenarios. A failure writes its scenario
