@@ -523,7 +523,7 @@ static int setup_base(sweep_job *job, const atd_cli_sets *sets)
                      atd_ctx_message(job->ctx));
         return ATD_ERR_INVALID;
     }
-    /* Each factor's first value on a copy: an unknown key or a value out of range is the
+    /* Each factor's value in run 0 on a copy: an unknown key or a value out of range is the
      * sweep file's error, not every run's. */
     atd_scenario *tmp = malloc(sizeof *tmp);
     if (tmp == NULL) {

@@ -9,7 +9,7 @@ set -u
 # shellcheck source=../testlib.sh
 . "$(dirname "$0")/../testlib.sh"
 
-sc="$src/tests/scenarios"
+sc="$src/tests/sweeps"
 expect 0 'usage: atdrive sweep SPEC' "$cli" sweep --help
 
 # The sweep file's errors: file, line, key, value, what is allowed.
