@@ -33,6 +33,8 @@
 #include "writers/fmtdouble.h"
 #include "writers/matfile.h"
 
+/* Rows of a run between two calls of the serve hook (about 5 ms of a launch). */
+#define SERVE_EVERY_ROWS 64
 /* Runs handed to one batch call: their accumulators are allocated per chunk. */
 #define CHUNK_RUNS 4096
 /* The largest table --resume reads back. */
@@ -73,6 +75,10 @@ struct sweep_job {
     char *capture;
     size_t capture_len;
     int capturing;
+    /* Called from the rows of a captured run (rank 0 under MPI). */
+    void (*serve)(void *user);
+    void *serve_user;
+    long serve_rows;
     /* Progress. */
     int progress, quiet, threads;
     size_t done, failed;
@@ -191,6 +197,10 @@ static int on_row(void *user, size_t i, double t, const double *y, size_t ny, at
     sweep_job *job = user;
     run_acc *a = &job->acc[i];
     acc_row(&job->spec, a, t, y);
+    /* One run on this thread (sweep_job_run): the others may be served between its rows. */
+    if (job->capturing && job->serve != NULL && ++job->serve_rows % SERVE_EVERY_ROWS == 0) {
+        job->serve(job->serve_user);
+    }
     if (a->keep_series) {
         if (a->series_rows == a->series_cap) {
             size_t cap = a->series_cap > 0 ? 2 * a->series_cap : 1024;
@@ -421,6 +431,12 @@ int sweep_job_run(sweep_job *job, size_t k, char *row, size_t len)
     run_chunk(job, k, 1, 1);
     job->capturing = 0;
     return row[0] != '\0' ? ATD_OK : ATD_ERR_INTERRUPTED;
+}
+
+void sweep_job_serve(sweep_job *job, void (*serve)(void *user), void *user)
+{
+    job->serve = serve;
+    job->serve_user = user;
 }
 
 int sweep_job_put(sweep_job *job, size_t k, const char *row)

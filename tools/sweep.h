@@ -115,6 +115,9 @@ typedef struct sweep_job sweep_job;
 
 /* Evaluates run k and formats its row of the table (with its newline) into row[len]. */
 int sweep_job_run(sweep_job *job, size_t k, char *row, size_t len);
+/* While sweep_job_run runs, serve(user) is called every few dozen output rows (NULL: never):
+ * rank 0 answers the other ranks from there during its own long runs. */
+void sweep_job_serve(sweep_job *job, void (*serve)(void *user), void *user);
 /* Hands row k (from any rank) to the writer of the table on this process. */
 int sweep_job_put(sweep_job *job, size_t k, const char *row);
 /* The first run the table lacks (resume) and the number of runs. */

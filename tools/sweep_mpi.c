@@ -3,7 +3,7 @@
  * Rank 0 hands the runs out and writes the table; every rank runs. Runs differ in cost (a
  * variant that shifts more, a failing one that stops early), so the runs are dealt one at a
  * time as the ranks ask for them: each worker holds two (the next is there when it finishes
- * one), and rank 0 runs one itself between serving the others. A worker sends back the text
+ * one), and rank 0 runs its own, answering the others between the rows of its runs. A worker sends back the text
  * of its run's row, formatted by the code that formats a serial run's row, and rank 0 writes
  * the rows in run order (sweep_job_put): the table is the serial table, byte for byte.
  *
@@ -110,66 +110,83 @@ static void send_stop(int w)
     MPI_Send(&none, 1, MPI_LONG, w, TAG_STOP, MPI_COMM_WORLD);
 }
 
-static int coordinator(sweep_job *job, int size)
+/* Rank 0's account of the runs dealt out. */
+typedef struct coord {
+    sweep_job *job;
+    int size;
+    size_t next, n;
+    int *held;   /* [rank]: runs in hand */
+    long *last;  /* [rank]: the last run sent */
+    int outstanding;
+    char *buf;   /* a result */
+} coord;
+
+/* Deals run `next` to rank w, or stops w when nothing is left and it holds none. */
+static void deal(coord *c, int w)
 {
-    size_t n = sweep_job_count(job);
-    size_t next = sweep_job_first(job);
-    int *held = calloc((size_t)size, sizeof *held);
-    long *last = calloc((size_t)size, sizeof *last);
-    char *buf = malloc(SWEEP_ROW_LEN + 32);
-    if (held == NULL || last == NULL || buf == NULL) {
-        free(held);
-        free(last);
-        free(buf);
-        for (int w = 1; w < size; w++) {
-            send_stop(w);
-        }
-        return ATD_ERR_NOMEM;
+    if (c->next < c->n && !sweep_job_stopped()) {
+        c->last[w] = (long)c->next;
+        send_work(w, (long)c->next++);
+        c->held[w]++;
+        c->outstanding++;
+    } else if (c->held[w] == 0) {
+        send_stop(w);
     }
-    for (int w = 1; w < size; w++) {
-        for (int d = 0; d < IN_HAND && next < n; d++) {
-            last[w] = (long)next;
-            send_work(w, (long)next++);
-            held[w]++;
-        }
-        if (held[w] == 0) {
-            send_stop(w);
-        }
-    }
-    int outstanding = 0;
-    for (int w = 1; w < size; w++) {
-        outstanding += held[w];
-    }
-    double stopped_at = 0.0;
-    int rc = ATD_OK;
+}
+
+/* Takes every result that has arrived and answers each sender with its next run. */
+static void serve(void *user)
+{
+    coord *c = user;
     while (1) {
         int flag = 0;
         MPI_Status st;
         MPI_Iprobe(MPI_ANY_SOURCE, TAG_RESULT, MPI_COMM_WORLD, &flag, &st);
-        if (flag) {
-            int w = 0;
-            long k = 0;
-            receive_result(job, buf, SWEEP_ROW_LEN + 32, &w, &k);
-            held[w]--;
-            outstanding--;
-            if (next < n && !sweep_job_stopped()) {
-                last[w] = (long)next;
-                send_work(w, (long)next++);
-                held[w]++;
-                outstanding++;
-            } else if (held[w] == 0) {
-                send_stop(w);
+        if (!flag) {
+            return;
+        }
+        int w = 0;
+        long k = 0;
+        receive_result(c->job, c->buf, SWEEP_ROW_LEN + 32, &w, &k);
+        c->held[w]--;
+        c->outstanding--;
+        deal(c, w);
+    }
+}
+
+static int coordinator(sweep_job *job, int size)
+{
+    coord c = {job, size, sweep_job_first(job), sweep_job_count(job), NULL, NULL, 0, NULL};
+    c.held = calloc((size_t)size, sizeof *c.held);
+    c.last = calloc((size_t)size, sizeof *c.last);
+    c.buf = malloc(SWEEP_ROW_LEN + 32);
+    char *row = malloc(SWEEP_ROW_LEN);
+    int rc = ATD_OK;
+    if (c.held == NULL || c.last == NULL || c.buf == NULL || row == NULL) {
+        c.next = c.n; /* nothing to deal: every rank is stopped */
+        rc = ATD_ERR_NOMEM;
+    }
+    for (int w = 1; w < size; w++) {
+        for (int d = 0; d < IN_HAND && c.next < c.n && !sweep_job_stopped(); d++) {
+            deal(&c, w);
+        }
+        if (c.held == NULL || c.held[w] == 0) {
+            send_stop(w);
+        }
+    }
+    /* During its own runs rank 0 answers between their rows. */
+    sweep_job_serve(job, serve, &c);
+    double stopped_at = 0.0;
+    while (rc == ATD_OK) {
+        serve(&c);
+        if (c.next < c.n && !sweep_job_stopped()) {
+            size_t k = c.next++;
+            if (sweep_job_run(job, k, row, SWEEP_ROW_LEN) == ATD_OK) {
+                sweep_job_put(job, k, row);
             }
             continue;
         }
-        if (next < n && !sweep_job_stopped()) {
-            size_t k = next++;
-            if (sweep_job_run(job, k, buf, SWEEP_ROW_LEN) == ATD_OK) {
-                sweep_job_put(job, k, buf);
-            }
-            continue;
-        }
-        if (outstanding == 0) {
+        if (c.outstanding == 0) {
             break;
         }
         if (sweep_job_stopped()) {
@@ -177,11 +194,11 @@ static int coordinator(sweep_job *job, int size)
                 stopped_at = now_s();
             } else if (now_s() - stopped_at > STOP_WAIT_S) {
                 for (int w = 1; w < size; w++) {
-                    if (held[w] > 0) {
+                    if (c.held[w] > 0) {
                         atd_cli_line(stderr, "atdrive sweep: MPI rank %d did not send back its "
                                      "%d run%s (the last run %ld) within %.0f s of the stop: it "
-                                     "may have died", w, held[w], held[w] == 1 ? "" : "s",
-                                     last[w], STOP_WAIT_S);
+                                     "may have died", w, c.held[w], c.held[w] == 1 ? "" : "s",
+                                     c.last[w], STOP_WAIT_S);
                     }
                 }
                 rc = ATD_ERR_INTERRUPTED;
@@ -190,9 +207,11 @@ static int coordinator(sweep_job *job, int size)
         }
         pause_briefly();
     }
-    free(held);
-    free(last);
-    free(buf);
+    sweep_job_serve(job, NULL, NULL);
+    free(c.held);
+    free(c.last);
+    free(c.buf);
+    free(row);
     return rc;
 }
 
