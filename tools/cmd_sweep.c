@@ -32,6 +32,7 @@
 #include "sweep.h"
 #include "writers/fmtdouble.h"
 #include "writers/matfile.h"
+#include "writers/outfile.h"
 
 /* Rows of a run between two calls of the serve hook (about 5 ms of a launch). */
 #define SERVE_EVERY_ROWS 64
@@ -297,8 +298,14 @@ static void write_series(sweep_job *job, size_t k, const run_acc *a)
 {
     char path[SWEEP_PATH_LEN + 300];
     snprintf(path, sizeof path, "%s/%s_run%zu.csv", job->outdir, job->spec.name, k);
-    FILE *f = fopen(path, "w");
-    int ok = f != NULL;
+    atd_outfile o;
+    if (atd_out_open(job->ctx, &o, path) != ATD_OK) {
+        atd_cli_report(job->ctx);
+        atd_ctx_clear(job->ctx);
+        return;
+    }
+    FILE *f = o.f;
+    int ok = 1;
     for (size_t c = 0; ok && c < job->ny; c++) {
         ok = fprintf(f, "%s%s", c ? "," : "", job->vars[c].name) > 0;
     }
@@ -316,14 +323,14 @@ static void write_series(sweep_job *job, size_t k, const run_acc *a)
         }
         ok = ok && fputc('\n', f) != EOF;
     }
-    if (f != NULL && fclose(f) != 0) {
-        ok = 0;
-    }
     if (!ok) {
         atd_cli_line(stderr, "atdrive sweep: cannot write the series of run %zu to %s: %s", k,
                      path, strerror(errno));
-        remove(path);
+        atd_out_discard(&o);
+    } else if (atd_out_commit(job->ctx, &o) != ATD_OK) {
+        atd_cli_report(job->ctx);
     }
+    atd_ctx_clear(job->ctx);
 }
 
 static void show_progress(sweep_job *job, int last)
@@ -721,8 +728,15 @@ static int write_indices(sweep_job *job, const double *cells, size_t nc)
     char path[SWEEP_PATH_LEN + 300];
     snprintf(path, sizeof path, "%s/%s_sobol.csv", job->outdir, job->spec.name);
     double *y = malloc(job->plan.n_runs * sizeof *y);
-    FILE *f = y != NULL ? fopen(path, "w") : NULL;
-    int ok = f != NULL && fputs("metric,factor,first_order,total,variance,samples\n", f) != EOF;
+    atd_outfile o;
+    memset(&o, 0, sizeof o);
+    if (y == NULL || atd_out_open(job->ctx, &o, path) != ATD_OK) {
+        free(y);
+        atd_cli_report(job->ctx);
+        return ATD_ERR_IO;
+    }
+    FILE *f = o.f;
+    int ok = fputs("metric,factor,first_order,total,variance,samples\n", f) != EOF;
     if (!job->quiet) {
         printf("Sobol indices (Saltelli 2010 first order, Jansen total; %zu base samples):\n", nb);
     }
@@ -752,13 +766,14 @@ static int write_indices(sweep_job *job, const double *cells, size_t nc)
             }
         }
     }
-    if (f != NULL && fclose(f) != 0) {
-        ok = 0;
-    }
     free(y);
     if (!ok) {
         atd_cli_line(stderr, "atdrive sweep: cannot write %s: %s", path, strerror(errno));
-        remove(path);
+        atd_out_discard(&o);
+        return ATD_ERR_IO;
+    }
+    if (atd_out_commit(job->ctx, &o) != ATD_OK) {
+        atd_cli_report(job->ctx);
         return ATD_ERR_IO;
     }
     if (!job->quiet) {
