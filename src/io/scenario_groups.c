@@ -15,9 +15,8 @@ static int read_lockup_trigger(const atd_cfg *l, const config_setting_t *g,
                                const atd_scenario *s, atd_rig_def *rig)
 {
     static const char *const keys[] = {"trigger", "speed_ratio", "time_s", "command"};
-    static const char *const triggers[] = {"never", "speed_ratio", "time", "command"};
-    static const atd_lockup_trigger trigger_values[] = {
-        ATD_LOCKUP_NEVER, ATD_LOCKUP_AT_SPEED_RATIO, ATD_LOCKUP_AT_TIME, ATD_LOCKUP_BY_COMMAND};
+    /* The names in the order never, speed_ratio, time, command (k below). */
+    const atd_choice_key *triggers = atd_scenario_choice_key("rig.lockup.trigger");
     const atd_param_table *t = atd_scenario_rig_lockup_table();
     int rc = atd_cfg_open_group(
         l, g, "{ trigger = \"never\" | \"speed_ratio\" | \"time\" | \"command\"; ... }", keys, 4);
@@ -33,10 +32,10 @@ static int read_lockup_trigger(const atd_cfg *l, const config_setting_t *g,
                                "allowed values \"never\", \"speed_ratio\", \"time\", \"command\"");
     }
     size_t k = 0;
-    if ((rc = atd_cfg_read_choice(l, trig, triggers, 4, &k)) != ATD_OK) {
+    if ((rc = atd_cfg_read_choice(l, trig, triggers->names, triggers->n, &k)) != ATD_OK) {
         return rc;
     }
-    rig->lockup_trigger = trigger_values[k];
+    rig->lockup_trigger = (atd_lockup_trigger)triggers->values[k];
     if (k != 1 && srs != NULL) {
         return atd_cfg_not_here(l, srs, "only used with trigger = \"speed_ratio\"");
     }
@@ -96,7 +95,7 @@ static int read_start_keys(const atd_cfg *l, const config_setting_t *g, const at
 int atd_sf_read_rig(const atd_cfg *l, const config_setting_t *g, atd_scenario *s)
 {
     static const char *const grammar[] = {"start", "pump_torque", "pump_torque_Nm", "lockup"};
-    static const char *const starts[] = {"stall", "state"};
+    const atd_choice_key *starts = atd_scenario_choice_key("rig.start");
     static const char *const initial[] = {"initial_pump_speed_rpm", "initial_turbine_speed_rpm",
                                           "initial_flow_m3_s"};
     const atd_param_table *t = atd_scenario_rig_table();
@@ -108,8 +107,8 @@ int atd_sf_read_rig(const atd_cfg *l, const config_setting_t *g, atd_scenario *s
     const config_setting_t *m;
     if (rc == ATD_OK && (m = atd_cfg_member(g, "start"))) {
         size_t k = 0;
-        if ((rc = atd_cfg_read_choice(l, m, starts, 2, &k)) == ATD_OK) {
-            rig->start = k == 0 ? ATD_RIG_START_STALL : ATD_RIG_START_STATE;
+        if ((rc = atd_cfg_read_choice(l, m, starts->names, starts->n, &k)) == ATD_OK) {
+            rig->start = (atd_rig_start)starts->values[k];
         }
     }
     if (rc == ATD_OK) {
@@ -186,7 +185,7 @@ int atd_sf_read_driveline(const atd_cfg *l, const config_setting_t *g, atd_scena
 {
     static const char *const grammar[] = {"start", "throttle", "throttle_deg", "brake",
                                           "brake_Nm", "selector", "cycle"};
-    static const char *const starts[] = {"idle_drive", "rolling_neutral"};
+    const atd_choice_key *starts = atd_scenario_choice_key("driveline.start");
     static const char *const rolling[] = {"initial_speed_kmh"};
     const atd_param_table *t = atd_scenario_driveline_table();
     atd_driveline_def *d = &s->driveline;
@@ -197,9 +196,8 @@ int atd_sf_read_driveline(const atd_cfg *l, const config_setting_t *g, atd_scena
     const config_setting_t *m;
     if (rc == ATD_OK && (m = atd_cfg_member(g, "start"))) {
         size_t k = 0;
-        if ((rc = atd_cfg_read_choice(l, m, starts, 2, &k)) == ATD_OK) {
-            d->start = k == 0 ? ATD_DRIVELINE_START_IDLE_DRIVE
-                              : ATD_DRIVELINE_START_ROLLING_NEUTRAL;
+        if ((rc = atd_cfg_read_choice(l, m, starts->names, starts->n, &k)) == ATD_OK) {
+            d->start = (atd_driveline_start)starts->values[k];
         }
     }
     if (rc == ATD_OK) {

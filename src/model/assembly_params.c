@@ -476,41 +476,13 @@ int atd_scenario_set_param(atd_ctx *ctx, atd_scenario *s, const char *name, doub
 
 /* ---- values written as text ------------------------------------------------------------ */
 
-/* The scenario's keys whose values are names, as in the files. */
-typedef struct choice_key {
-    const char *name;
-    int kind; /* the atd_scenario_kind that has it */
-    size_t offset;
-    const char *const *names;
-    const int *values;
-    size_t n;
-} choice_key;
-
-static const char *const rig_starts[] = {"stall", "state"};
-static const int rig_start_values[] = {ATD_RIG_START_STALL, ATD_RIG_START_STATE};
-static const char *const triggers[] = {"never", "speed_ratio", "time", "command"};
-static const int trigger_values[] = {ATD_LOCKUP_NEVER, ATD_LOCKUP_AT_SPEED_RATIO,
-                                     ATD_LOCKUP_AT_TIME, ATD_LOCKUP_BY_COMMAND};
-static const char *const dl_starts[] = {"idle_drive", "rolling_neutral"};
-static const int dl_start_values[] = {ATD_DRIVELINE_START_IDLE_DRIVE,
-                                      ATD_DRIVELINE_START_ROLLING_NEUTRAL};
-
-static const choice_key choice_keys[] = {
-    {"rig.start", ATD_SCENARIO_RIG, offsetof(atd_scenario, rig.start), rig_starts,
-     rig_start_values, 2},
-    {"rig.lockup.trigger", ATD_SCENARIO_RIG, offsetof(atd_scenario, rig.lockup_trigger),
-     triggers, trigger_values, 4},
-    {"driveline.start", ATD_SCENARIO_DRIVELINE, offsetof(atd_scenario, driveline.start),
-     dl_starts, dl_start_values, 2},
-};
-
 /* The text of value `text` as the files write it, for messages: quoted, cut at 60 bytes. */
 static void shown_text(const char *text, char *buf, size_t len)
 {
     snprintf(buf, len, "%.60s%s", text, strlen(text) > 60 ? "..." : "");
 }
 
-static int set_choice(atd_ctx *ctx, atd_scenario *s, const choice_key *c, const char *text)
+static int set_choice(atd_ctx *ctx, atd_scenario *s, const atd_choice_key *c, const char *text)
 {
     char allowed[160] = "";
     size_t used = 0;
@@ -527,7 +499,7 @@ static int set_choice(atd_ctx *ctx, atd_scenario *s, const choice_key *c, const 
     char shown[80];
     shown_text(text, shown, sizeof shown);
     return atd_ctx_error(ctx, ATD_ERR_RANGE, "%s = \"%s\": not an allowed value; allowed values %s",
-                         c->name, shown, allowed);
+                         c->path, shown, allowed);
 }
 
 int atd_scenario_set_param_text(atd_ctx *ctx, atd_scenario *s, const char *name,
@@ -537,10 +509,9 @@ int atd_scenario_set_param_text(atd_ctx *ctx, atd_scenario *s, const char *name,
         return atd_ctx_error(ctx, ATD_ERR_INVALID, "atd_scenario_set_param_text: no %s",
                              s == NULL ? "scenario" : name == NULL ? "name" : "value");
     }
-    for (size_t k = 0; k < sizeof choice_keys / sizeof choice_keys[0]; k++) {
-        if (strcmp(name, choice_keys[k].name) == 0 && (int)s->kind == choice_keys[k].kind) {
-            return set_choice(ctx, s, &choice_keys[k], text);
-        }
+    const atd_choice_key *choice = atd_scenario_choice_key(name);
+    if (choice != NULL && s->kind == choice->kind) {
+        return set_choice(ctx, s, choice, text);
     }
     if (strcmp(name, "name") == 0) {
         if (!atd_scenario_name_valid(text)) {

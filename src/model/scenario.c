@@ -211,6 +211,43 @@ const atd_param_table *atd_scenario_driveline_table(void)
 }
 
 /* ------------------------------------------------------------------------------------------
+ * Keys whose values are names */
+
+static const char *const rig_starts[] = {"stall", "state"};
+static const int rig_start_values[] = {ATD_RIG_START_STALL, ATD_RIG_START_STATE};
+static const char *const lockup_triggers[] = {"never", "speed_ratio", "time", "command"};
+static const int lockup_trigger_values[] = {ATD_LOCKUP_NEVER, ATD_LOCKUP_AT_SPEED_RATIO,
+                                            ATD_LOCKUP_AT_TIME, ATD_LOCKUP_BY_COMMAND};
+static const char *const driveline_starts[] = {"idle_drive", "rolling_neutral"};
+static const int driveline_start_values[] = {ATD_DRIVELINE_START_IDLE_DRIVE,
+                                             ATD_DRIVELINE_START_ROLLING_NEUTRAL};
+
+static const atd_choice_key choice_keys[] = {
+    {"rig.start", ATD_SCENARIO_RIG, offsetof(atd_scenario, rig.start), rig_starts,
+     rig_start_values, 2},
+    {"rig.lockup.trigger", ATD_SCENARIO_RIG, offsetof(atd_scenario, rig.lockup_trigger),
+     lockup_triggers, lockup_trigger_values, 4},
+    {"driveline.start", ATD_SCENARIO_DRIVELINE, offsetof(atd_scenario, driveline.start),
+     driveline_starts, driveline_start_values, 2},
+};
+
+const atd_choice_key *atd_scenario_choice_keys(size_t *n)
+{
+    *n = sizeof choice_keys / sizeof choice_keys[0];
+    return choice_keys;
+}
+
+const atd_choice_key *atd_scenario_choice_key(const char *path)
+{
+    for (size_t i = 0; i < sizeof choice_keys / sizeof choice_keys[0]; i++) {
+        if (strcmp(choice_keys[i].path, path) == 0) {
+            return &choice_keys[i];
+        }
+    }
+    return NULL;
+}
+
+/* ------------------------------------------------------------------------------------------
  * Profiles */
 
 static const char *const selector_names[] = {"D", "N", "R", "3", "2", "1"};

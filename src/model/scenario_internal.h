@@ -42,6 +42,24 @@ const atd_param_table *atd_scenario_rig_table(void);
 const atd_param_table *atd_scenario_rig_lockup_table(void);
 const atd_param_table *atd_scenario_driveline_table(void);
 
+/* The scenario's keys whose values are names ("start", "trigger"): the names as the files
+ * write them, in the order the reader relies on, and the value each stands for, stored as an
+ * int (the enum) at offset in atd_scenario. One table for the file reader and for setting a
+ * key by its text (atd_scenario_set_param_text). */
+typedef struct atd_choice_key {
+    const char *path; /* "rig.lockup.trigger" */
+    atd_scenario_kind kind;
+    size_t offset;
+    const char *const *names;
+    const int *values;
+    size_t n;
+} atd_choice_key;
+
+/* The n name-valued keys. */
+const atd_choice_key *atd_scenario_choice_keys(size_t *n);
+/* The name-valued key at path, or NULL. */
+const atd_choice_key *atd_scenario_choice_key(const char *path);
+
 /* The profiles of a scenario. */
 typedef enum atd_profile_id {
     ATD_PROF_PUMP_TORQUE = 0,
