@@ -12,6 +12,7 @@
 #include "atdrive/scenario.h"
 #include "atdrive/status.h"
 #include "cli.h"
+#include "cli_set.h"
 #include "cli_output.h"
 #include "io/output.h"
 #include "writers/matfile.h"
@@ -25,8 +26,8 @@
 
 static void check_usage(FILE *f)
 {
-    fprintf(f, "usage: atdrive check FILE [--max-output-size SIZE] [--columns LIST]\n"
-               "                     [--every N] [--interval S]\n\n"
+    fprintf(f, "usage: atdrive check FILE [--max-output-size SIZE] [--set KEY=VALUE]...\n"
+               "                     [--columns LIST] [--every N] [--interval S]\n\n"
                "Validates a scenario file (and the parameter files it references), a\n"
                "parameter file (every key, type, range and profile) or a cycle file (.csv,\n"
                ".txt: docs/file-formats.md section 9). Exit status 0 when valid.\n"
@@ -37,7 +38,10 @@ static void check_usage(FILE *f)
                "exit status, when the CSV could exceed SIZE bytes (default 1G; suffixes k, M,\n"
                "G, T are powers of 1024) or a .mat file would outgrow its format (4 GiB).\n"
                "--columns, --every and --interval are those of `atdrive run`: the estimate is\n"
-               "then that of the run with the same options.\n",
+               "then that of the run with the same options.\n"
+               "With --set (a scenario file) the values are set over the file's and the\n"
+               "scenario is checked (and its output estimated) as atdrive run --set would run\n"
+               "it.\n" ATD_CLI_SET_HELP,
                CSV_BYTES_PER_VALUE);
 }
 
@@ -91,10 +95,17 @@ static double written_samples(double samples, long every)
     return fmod(samples - 1.0, n) != 0.0 ? kept + 1.0 : kept;
 }
 
-static int warn_output_size(const char *file, double limit, const run_options *opt)
+static int warn_output_size(const char *file, double limit, const run_options *opt,
+                            const atd_cli_sets *sets)
 {
     atd_ctx *ctx = atd_ctx_create();
     atd_scenario *sc = ctx != NULL ? atd_scenario_load(ctx, file) : NULL;
+    /* The values of --set were checked with the file already (check_with_sets). */
+    if (sc != NULL && sets->n > 0 && atd_cli_sets_apply(ctx, "atdrive check", sets, NULL, sc) !=
+                                         ATD_OK) {
+        atd_scenario_destroy(sc);
+        sc = NULL;
+    }
     if (sc == NULL) {
         atd_ctx_destroy(ctx);
         return ATD_OK;
@@ -162,12 +173,49 @@ static int warn_output_size(const char *file, double limit, const run_options *o
     return rc;
 }
 
+/* check FILE --set ...: the scenario file, the values set over it, then the start tried as
+ * a run tries it. */
+static int check_with_sets(atd_ctx *ctx, const char *file, const atd_cli_sets *sets)
+{
+    atd_scenario *sc = atd_scenario_load(ctx, file);
+    if (sc == NULL) {
+        atd_cli_report(ctx);
+        return ATD_EXIT_FAIL;
+    }
+    int rc = atd_cli_sets_apply(ctx, "atdrive check", sets, NULL, sc);
+    if (rc == ATD_OK) {
+        rc = atd_scenario_try_start(ctx, sc);
+        if (rc != ATD_OK) {
+            atd_cli_line(stderr, "atdrive check: with --set %s%s: %s", sets->arg[0],
+                         sets->n > 1 ? " (and the other --set values)" : "",
+                         atd_ctx_message(ctx));
+        }
+    }
+    if (rc == ATD_OK) {
+        char shown[4096];
+        atd_cli_line(stdout, "%s: ok with %zu --set value%s: scenario %s (%s), %g s",
+                     atd_text_escape(file, shown, sizeof shown), sets->n,
+                     sets->n == 1 ? "" : "s", sc->name,
+                     sc->kind == ATD_SCENARIO_RIG ? "rig" : "driveline", sc->duration_s);
+    }
+    atd_scenario_destroy(sc);
+    return rc == ATD_OK ? ATD_EXIT_OK : ATD_EXIT_FAIL;
+}
+
 static int check_command(int argc, char **argv, int parse_only)
 {
     const char *file = NULL;
     double limit = DEFAULT_MAX_OUTPUT_BYTES;
     run_options opt = {NULL, 1, 0.0};
+    atd_cli_sets sets = {.n = 0};
     for (int i = 1; i < argc; i++) {
+        int took = atd_cli_sets_take(&sets, "atdrive check", argc, argv, &i);
+        if (took != 0) {
+            if (took < 0) {
+                return ATD_EXIT_USAGE;
+            }
+            continue;
+        }
         if (strcmp(argv[i], "--help") == 0) {
             check_usage(stdout);
             return ATD_EXIT_OK;
@@ -204,7 +252,8 @@ static int check_command(int argc, char **argv, int parse_only)
         if (argv[i][0] == '-' || file != NULL) {
             char shown[256];
             fprintf(stderr, "atdrive check: unexpected argument '%s' (usage: atdrive check FILE "
-                    "[--max-output-size SIZE] [--columns LIST] [--every N] [--interval S])\n",
+                    "[--max-output-size SIZE] [--set KEY=VALUE]... [--columns LIST] [--every N] "
+                    "[--interval S])\n",
                     atd_text_escape(argv[i], shown, sizeof shown));
             return ATD_EXIT_USAGE;
         }
@@ -212,7 +261,8 @@ static int check_command(int argc, char **argv, int parse_only)
     }
     if (file == NULL) {
         fprintf(stderr, "atdrive check: missing FILE (usage: atdrive check FILE "
-                "[--max-output-size SIZE])\n");
+                "[--max-output-size SIZE] [--set KEY=VALUE]... [--columns LIST] [--every N] "
+                "[--interval S])\n");
         return ATD_EXIT_USAGE;
     }
     if (parse_only) {
@@ -222,6 +272,14 @@ static int check_command(int argc, char **argv, int parse_only)
     if (ctx == NULL) {
         fprintf(stderr, "atdrive: out of memory\n");
         return ATD_EXIT_FAIL;
+    }
+    if (sets.n > 0) {
+        int st = check_with_sets(ctx, file, &sets);
+        if (st == ATD_EXIT_OK && warn_output_size(file, limit, &opt, &sets) != ATD_OK) {
+            st = ATD_EXIT_FAIL;
+        }
+        atd_ctx_destroy(ctx);
+        return st;
     }
     char summary[512];
     int rc = atd_check_file(ctx, file, summary, sizeof summary);
@@ -233,7 +291,7 @@ static int check_command(int argc, char **argv, int parse_only)
         printf("%s: ok: %s\n", atd_text_escape(file, shown, sizeof shown), summary);
         /* atd_check_file's summary of a scenario starts so (atdrive/io.h). */
         if (strncmp(summary, "scenario ", 9) == 0) {
-            rc = warn_output_size(file, limit, &opt);
+            rc = warn_output_size(file, limit, &opt, &sets);
         } else if (opt.columns != NULL || opt.every != 1 || opt.interval_s > 0.0) {
             atd_cli_line(stderr, "atdrive check: --columns, --every and --interval apply to a "
                          "scenario file only; %s is not one", shown);
