@@ -7,6 +7,7 @@
  * atd_run_scenario builds a fresh assembly per variant. Results are written at the variant's
  * index only, so their order and values do not depend on the schedule. */
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #ifdef _OPENMP
@@ -40,15 +41,24 @@ static void run_variant(atd_ctx *tctx, const atd_scenario *base, size_t i,
         return;
     }
     atd_ctx_clear(tctx);
-    atd_scenario s = *base;
-    int rc = variant != NULL ? variant(user, i, &s) : ATD_OK;
+    /* The copy on the heap: a scenario holds the tables of a map engine and a table converter
+     * inline (atd_scenario is some 180 KB), too much for the stack of a worker thread. */
+    atd_scenario *s = malloc(sizeof *s);
+    if (s == NULL) {
+        res->status = ATD_ERR_NOMEM;
+        snprintf(res->message, sizeof res->message, "out of memory for variant %zu", i);
+        return;
+    }
+    *s = *base;
+    int rc = variant != NULL ? variant(user, i, s) : ATD_OK;
     if (rc == ATD_OK) {
         variant_rows vr = {hooks, i};
         int rows = hooks != NULL && hooks->row != NULL;
-        rc = atd_run_scenario(tctx, &s, rows ? variant_row : NULL, rows ? &vr : NULL, &res->run);
+        rc = atd_run_scenario(tctx, s, rows ? variant_row : NULL, rows ? &vr : NULL, &res->run);
     } else if (atd_ctx_status(tctx) == ATD_OK) {
         atd_ctx_error(tctx, rc, "the variant function returned %d", rc);
     }
+    free(s);
     res->status = rc;
     if (rc != ATD_OK) {
         snprintf(res->message, sizeof res->message, "%s", atd_ctx_message(tctx));
