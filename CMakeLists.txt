@@ -88,6 +88,13 @@ if(OpenMP_C_FOUND)
 endif()
 
 add_library(atdrive_static STATIC $<TARGET_OBJECTS:atdrive_obj>)
+# The same archive for the FMU's shared library, which links its members statically
+# (atdrive_fmu below): its link dependencies are SUNDIALS' static archives, not libconfig or
+# OpenMP, which the members it calls do not use.
+add_library(atdrive_static_members STATIC $<TARGET_OBJECTS:atdrive_obj>)
+set_target_properties(atdrive_static_members PROPERTIES OUTPUT_NAME atdrive_fmu_members)
+target_include_directories(atdrive_static_members PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 set_target_properties(atdrive_static PROPERTIES OUTPUT_NAME atdrive EXPORT_NAME atdrive_static)
 add_library(atdrive_shared SHARED $<TARGET_OBJECTS:atdrive_obj>)
 set_target_properties(atdrive_shared PROPERTIES OUTPUT_NAME atdrive EXPORT_NAME atdrive
@@ -146,7 +153,13 @@ target_link_libraries(atdrive_writers INTERFACE atdrive_writers_lib PkgConfig::P
 file(GLOB ATD_CLI_SOURCES CONFIGURE_DEPENDS tools/*.c)
 list(REMOVE_ITEM ATD_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/tools/atdrive.c)
 set(ATD_CLI_LIGHT_SOURCES ${ATD_CLI_SOURCES})
-list(FILTER ATD_CLI_LIGHT_SOURCES EXCLUDE REGEX "/tools/(paper_[a-z]+|cycle_figures|cmd_plot)\\.c$")
+list(FILTER ATD_CLI_LIGHT_SOURCES EXCLUDE REGEX "/tools/(paper_[a-z]+|cycle_figures|cmd_plot|cmd_fmu)\\.c$")
+# `atdrive fmu` writes the FMU archive with libzip (Debian libzip-dev); without it the command
+# is built to say so. It runs in atdrive-full only, so that atdrive does not load libzip.
+pkg_check_modules(LIBZIP IMPORTED_TARGET libzip)
+if(NOT LIBZIP_FOUND)
+  message(STATUS "libzip not found (pkg-config libzip): `atdrive fmu` is left out")
+endif()
 # `atdrive paper` finds the paper's scenario files in the source tree it was built from;
 # installed, it runs as libexec/atdrive/atdrive-full, and ATD_SCENARIO_DIR_FROM_EXE is the
 # installed scenario folder relative to that executable's folder.
@@ -174,6 +187,11 @@ foreach(variant full light)
   target_include_directories(${target} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/tools
                              PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_link_libraries(${target} PUBLIC atdrive_writers_lib atdrive_static PkgConfig::GSL)
+  target_compile_definitions(${target} PRIVATE ATD_FMU_LIBRARY_NAME="atdrive_fmu.so")
+  if(variant STREQUAL "full" AND LIBZIP_FOUND)
+    target_link_libraries(${target} PUBLIC PkgConfig::LIBZIP)
+    target_compile_definitions(${target} PRIVATE ATD_HAVE_LIBZIP)
+  endif()
   target_compile_definitions(${target} PRIVATE
     ATD_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/scenarios"
     ATD_SCENARIO_DIR_FROM_EXE="${ATD_SCENARIO_DIR_FROM_EXE}"
@@ -198,8 +216,34 @@ set_target_properties(atdrive_full PROPERTIES OUTPUT_NAME atdrive-full)
 target_compile_options(atdrive_full PRIVATE ${ATD_WARNINGS})
 target_include_directories(atdrive_full PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(atdrive_full PRIVATE atdrive_cli_commands atdrive_writers atdrive_static)
-# atdrive hands over to the atdrive-full of its own build.
+# atdrive hands over to the atdrive-full of its own build, which exports FMUs with the
+# atdrive_fmu.so beside it.
 add_dependencies(atdrive_cli atdrive_full)
+add_dependencies(atdrive_full atdrive_fmu)
+
+# The shared library of the FMUs that `atdrive fmu` exports (src/fmu, docs/fmu.md): the FMI 2.0
+# and 3.0 entry points over the library's model interface. It carries libatdrive (the members
+# it calls, from the static archive) and SUNDIALS (Debian's static archives, compiled as
+# position-independent code) inside, so that it needs only libc and libm; only the fmi2* and
+# fmi3* functions are exported.
+foreach(lib cvode nvecserial sunmatrixdense sunlinsoldense)
+  find_library(SUNDIALS_${lib}_STATIC NAMES libsundials_${lib}.a)
+  list(APPEND SUNDIALS_STATIC_LIBRARIES ${SUNDIALS_${lib}_STATIC})
+endforeach()
+file(GLOB ATD_FMU_SOURCES CONFIGURE_DEPENDS src/fmu/*.c)
+add_library(atdrive_fmu MODULE ${ATD_FMU_SOURCES})
+set_target_properties(atdrive_fmu PROPERTIES PREFIX "" OUTPUT_NAME atdrive_fmu)
+target_compile_options(atdrive_fmu PRIVATE ${ATD_WARNINGS})
+target_include_directories(atdrive_fmu PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_include_directories(atdrive_fmu SYSTEM PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/third_party/fmi)
+target_link_libraries(atdrive_fmu PRIVATE atdrive_static_members ${SUNDIALS_STATIC_LIBRARIES}
+                      ${MATH_LIBRARY})
+target_link_options(atdrive_fmu PRIVATE -Wl,--exclude-libs,ALL)
+if(NOT ATD_SANITIZE AND NOT ATD_FUZZ)
+  # Every symbol resolved at link time: the library needs nothing but libc and libm (the
+  # instrumented builds resolve their runtimes' symbols from the program that loads it).
+  target_link_options(atdrive_fmu PRIVATE -Wl,--no-undefined -Wl,-z,defs)
+endif()
 
 if(ATD_FUZZ)
   add_subdirectory(fuzz)
@@ -220,6 +264,7 @@ install(TARGETS atdrive_static atdrive_shared EXPORT atdriveTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS atdrive_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS atdrive_full RUNTIME DESTINATION ${CMAKE_INSTALL_LIBEXECDIR}/atdrive)
+install(TARGETS atdrive_fmu LIBRARY DESTINATION ${CMAKE_INSTALL_LIBEXECDIR}/atdrive)
 install(DIRECTORY include/atdrive DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY params scenarios cycles DESTINATION ${CMAKE_INSTALL_DATADIR}/atdrive)
 include(CMakePackageConfigHelpers)

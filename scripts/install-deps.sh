@@ -5,9 +5,10 @@ set -eu
 
 # The figures are drawn by PLplot's cairo driver in DejaVu Sans (their layout assumes its
 # metrics); the test suite, built by default, decodes the PNGs it checks with libpng;
-# atdrive fit uses GSL's nonlinear least squares (libgsl-dev).
+# atdrive fit uses GSL's nonlinear least squares (libgsl-dev); atdrive fmu writes the FMU
+# archive with libzip (libzip-dev), and its test reads it back with libzip.
 packages="build-essential cmake pkg-config libsundials-dev libconfig-dev libplplot-dev
-plplot-driver-cairo libmatio-dev fonts-dejavu-core libpng-dev libgsl-dev"
+plplot-driver-cairo libmatio-dev fonts-dejavu-core libpng-dev libgsl-dev libzip-dev"
 
 # Optional groups: "test" adds what the test suite's checks use beyond the build: headless
 # Chromium renders report.html (the test fails in CI without it); valgrind runs the paper

@@ -35,6 +35,17 @@ foreach(solver cvode located grid)
                        WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} TIMEOUT 1500)
 endforeach()
 
+# test_fmu exports FMUs with the command-line tool, unzips them with libzip and loads their
+# shared library.
+target_include_directories(test_fmu SYSTEM PRIVATE ${PROJECT_SOURCE_DIR}/third_party/fmi)
+target_link_libraries(test_fmu PRIVATE ${CMAKE_DL_LIBS})
+if(LIBZIP_FOUND)
+  target_link_libraries(test_fmu PRIVATE PkgConfig::LIBZIP)
+  target_compile_definitions(test_fmu PRIVATE ATD_HAVE_LIBZIP)
+endif()
+add_dependencies(test_fmu atdrive_cli atdrive_fmu)
+set_tests_properties(test_fmu PROPERTIES TIMEOUT 600)
+
 # test_noalloc counts every allocation the library's code makes (see the file).
 target_link_options(test_noalloc PRIVATE -Wl,--wrap=malloc -Wl,--wrap=calloc
                     -Wl,--wrap=realloc)

@@ -29,14 +29,14 @@
 #include "atdrive/status.h"
 #include "cli_output.h"
 
-/* 1 when the command needs PLplot or matio: paper and plot always, run and map when they
+/* 1 when the command needs PLplot, matio or libzip: paper, plot and fmu always, run and map when they
  * are to write a MAT file, cycle when it is to draw its figures, fit when it is to draw its
  * figure. The test errs only towards the full tool, which runs the same
  * code (`run X --out --format mat` gets there the same usage error). */
 static int needs_full_tool(int argc, char **argv)
 {
     const char *cmd = argv[1];
-    if (strcmp(cmd, "paper") == 0 || strcmp(cmd, "plot") == 0) {
+    if (strcmp(cmd, "paper") == 0 || strcmp(cmd, "plot") == 0 || strcmp(cmd, "fmu") == 0) {
         return 1;
     }
     if (strcmp(cmd, "cycle") == 0) {
@@ -133,6 +133,7 @@ static void usage(FILE *f)
             "  cycle NAME|FILE [--out D] drive a cycle (udds, hwfet, us06, wltc, nedc): fuel, trace\n"
             "  paper [--out DIR]         run every experiment of the paper: data, figures, report\n"
             "  plot CSV --x COL --y COLS draw columns of a run's CSV as PNG or SVG\n"
+            "  fmu FILE --fmi 2|3 --out NAME.fmu  export the scenario as an FMU (FMI 2.0/3.0)\n"
             "\n"
             "  atdrive COMMAND --help    options of one command\n"
             "  atdrive --version         version\n",
@@ -210,10 +211,13 @@ static int dispatch(int argc, char **argv)
     if (strcmp(cmd, "plot") == 0) {
         return atd_cmd_plot(argc - 1, argv + 1);
     }
+    if (strcmp(cmd, "fmu") == 0) {
+        return atd_cmd_fmu(argc - 1, argv + 1);
+    }
 #endif
     char shown[256];
     fprintf(stderr,
-            "atdrive: unknown command '%s' (commands: run, map, check, stand, fit, cycle, paper, plot; see atdrive "
+            "atdrive: unknown command '%s' (commands: run, map, check, stand, fit, cycle, paper, plot, fmu; see atdrive "
             "--help)\n",
             atd_text_escape(cmd, shown, sizeof shown));
     return ATD_EXIT_USAGE;

@@ -39,6 +39,8 @@ int atd_cmd_check(int argc, char **argv);
 int atd_cmd_cycle(int argc, char **argv);
 int atd_cmd_stand(int argc, char **argv);
 int atd_cmd_fit(int argc, char **argv);
+/* atdrive fmu (atdrive-full only: it links libzip). */
+int atd_cmd_fmu(int argc, char **argv);
 
 /* The same commands stopped once their arguments are parsed and checked: they print what a
  * bad usage or --help prints and return its exit status, or ATD_CLI_ARGS_OK when the command
