@@ -13,10 +13,13 @@ plplot-driver-cairo libmatio-dev fonts-dejavu-core libpng-dev libgsl-dev libzip-
 # Optional groups: "test" adds what the test suite's checks use beyond the build: headless
 # Chromium renders report.html (the test fails in CI without it); valgrind runs the paper
 # scenarios under memcheck; clang with its runtimes (libFuzzer, sanitizers) builds the
-# fuzzers of scripts/fuzz.sh; clang-tidy and cppcheck are scripts/static-analysis.sh.
+# fuzzers of scripts/fuzz.sh; clang-tidy and cppcheck are scripts/static-analysis.sh; libxml2,
+# minizip and zlib build fmusim, the independent FMU importer of tests/regression/fmu.sh,
+# which lists the archives with unzip.
 for group in "$@"; do
     case "$group" in
-        test) packages="$packages chromium valgrind clang libclang-rt-14-dev clang-tidy cppcheck" ;;
+        test) packages="$packages chromium valgrind clang libclang-rt-14-dev clang-tidy cppcheck
+                  libxml2-dev libminizip-dev zlib1g-dev unzip" ;;
         *) echo "install-deps.sh: unknown group '$group' (known: test)" >&2; exit 2 ;;
     esac
 done
