@@ -32,14 +32,18 @@
 static void fmu_usage(FILE *f)
 {
     fprintf(f,
-            "usage: atdrive fmu SCENARIO --fmi 2|3 --kind me|cs|both --out NAME.fmu\n\n"
+            "usage: atdrive fmu SCENARIO --fmi 2|3 --kind me|cs|both --out NAME.fmu\n"
+            "                   [--fixed-step H]\n\n"
             "Exports the scenario's rig or driveline as a Functional Mock-up Unit: FMI 2.0\n"
             "or 3.0, model exchange (me: the importer's solver integrates the states and\n"
             "locates the mode switches from the event indicators), co-simulation (cs: each\n"
             "communication step runs atdrive's own solver, the scenario's solver settings)\n"
             "or both. Every parameter of the scenario's parameter tables is an FMI parameter\n"
             "(start values from its files), every output column an output; the inputs follow\n"
-            "the scenario's profiles until the importer sets them. docs/fmu.md.\n");
+            "the scenario's profiles until the importer sets them.\n"
+            "--fixed-step H: co-simulation steps with the fixed-step real-time mode (RK4,\n"
+            "step H seconds, events located) instead of CVODE; a communication step must\n"
+            "then be at least H, and a multiple of H keeps the grid. docs/fmu.md.\n");
 }
 
 /* ---- a growing text buffer ------------------------------------------------------------------ */
@@ -428,7 +432,10 @@ static void identifier(const char *name, char *out, size_t len)
     }
     for (const char *p = name; *p != '\0' && n + 1 < len; p++) {
         int ok = (*p >= 'A' && *p <= 'Z') || (*p >= 'a' && *p <= 'z') || (*p >= '0' && *p <= '9');
-        out[n++] = ok ? *p : '_';
+        out[n++] = '_';
+        if (ok) {
+            out[n - 1] = *p;
+        }
     }
     out[n] = '\0';
 }
@@ -502,13 +509,15 @@ int atd_cmd_fmu(int argc, char **argv)
     const char *scenario = NULL, *out = NULL;
     export_spec x = {.fmi = 0};
     const char *kind = NULL;
+    double fixed_step = 0.0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
             fmu_usage(stdout);
             return ATD_EXIT_OK;
         }
-        if ((strcmp(a, "--fmi") == 0 || strcmp(a, "--kind") == 0 || strcmp(a, "--out") == 0) &&
+        if ((strcmp(a, "--fmi") == 0 || strcmp(a, "--kind") == 0 || strcmp(a, "--out") == 0 ||
+             strcmp(a, "--fixed-step") == 0) &&
             i + 1 >= argc) {
             atd_cli_line(stderr, "atdrive fmu: %s needs a value", a);
             return ATD_EXIT_USAGE;
@@ -518,6 +527,10 @@ int atd_cmd_fmu(int argc, char **argv)
             x.fmi = strcmp(v, "2") == 0 ? 2 : strcmp(v, "3") == 0 ? 3 : -1;
             if (x.fmi < 0) {
                 atd_cli_line(stderr, "atdrive fmu: --fmi '%s': allowed 2 (FMI 2.0) or 3 (FMI 3.0)", v);
+                return ATD_EXIT_USAGE;
+            }
+        } else if (strcmp(a, "--fixed-step") == 0) {
+            if (atd_cli_number("--fixed-step", argv[++i], 1e-9, 1e3, &fixed_step) != 0) {
                 return ATD_EXIT_USAGE;
             }
         } else if (strcmp(a, "--kind") == 0) {
@@ -574,6 +587,10 @@ int atd_cmd_fmu(int argc, char **argv)
     unsigned char *blob = NULL;
     size_t blob_len = 0;
     xbuf b = {0};
+    if (s != NULL && fixed_step > 0.0) {
+        s->solver.method = ATD_SOLVER_FIXED_STEP;
+        s->solver.fixed.step_s = fixed_step;
+    }
     if (a == NULL || atd_scenario_blob_write(ctx, s, &blob, &blob_len) != ATD_OK) {
         atd_cli_report(ctx);
         goto done;

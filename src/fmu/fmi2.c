@@ -344,7 +344,7 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
     return (fmi2Status)atd_fmu_unsupported(in->fmu, "fmi2FreeFMUstate");
 }
 
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) /* NOLINT(readability-non-const-parameter): the standard's signature */
 {
     INSTANCE(c);
     (void)FMUstate;
@@ -352,7 +352,7 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, si
     return (fmi2Status)atd_fmu_unsupported(in->fmu, "fmi2SerializedFMUstateSize");
 }
 
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], /* NOLINT(readability-non-const-parameter): the standard's signature */
                                  size_t size)
 {
     INSTANCE(c);
@@ -375,7 +375,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
                                         size_t nUnknown, const fmi2ValueReference vKnown_ref[],
                                         size_t nKnown, const fmi2Real dvKnown[],
-                                        fmi2Real dvUnknown[])
+                                        fmi2Real dvUnknown[]) /* NOLINT(readability-non-const-parameter): the standard's signature */
 {
     INSTANCE(c);
     (void)vUnknown_ref;
@@ -484,7 +484,7 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
-                                        size_t nvr, const fmi2Integer order[], fmi2Real value[])
+                                        size_t nvr, const fmi2Integer order[], fmi2Real value[]) /* NOLINT(readability-non-const-parameter): the standard's signature */
 {
     INSTANCE(c);
     (void)vr;
@@ -514,7 +514,7 @@ static fmi2Status status_query(fmi2_instance *in, const fmi2StatusKind s, const 
     return (fmi2Status)atd_fmu_unsupported(in->fmu, what);
 }
 
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) /* NOLINT(readability-non-const-parameter): the standard's signature */
 {
     INSTANCE(c);
     (void)value;
@@ -531,7 +531,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
     return status_query(in, s, "fmi2GetRealStatus (but fmi2LastSuccessfulTime)");
 }
 
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) /* NOLINT(readability-non-const-parameter): the standard's signature */
 {
     INSTANCE(c);
     (void)value;

@@ -502,7 +502,11 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
 
 /* ---- what the FMU does not support --------------------------------------------------------- */
 
-fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment, fmi3LogMessageCallback logMessage, fmi3ClockUpdateCallback clockUpdate, fmi3LockPreemptionCallback lockPreemption, fmi3UnlockPreemptionCallback unlockPreemption)
+fmi3Instance fmi3InstantiateScheduledExecution(
+    fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
+    fmi3Boolean visible, fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
+    fmi3LogMessageCallback logMessage, fmi3ClockUpdateCallback clockUpdate,
+    fmi3LockPreemptionCallback lockPreemption, fmi3UnlockPreemptionCallback unlockPreemption)
 {
     (void)instanceName;
     (void)instantiationToken;
@@ -517,7 +521,8 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
     return NULL;
 }
 
-fmi3Status fmi3GetFloat32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Float32 values[], size_t nValues)
+fmi3Status fmi3GetFloat32(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
+                          size_t nValueReferences, fmi3Float32 values[], size_t nValues) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -527,7 +532,8 @@ fmi3Status fmi3GetFloat32(fmi3Instance instance, const fmi3ValueReference valueR
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetFloat32");
 }
 
-fmi3Status fmi3GetInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Int8 values[], size_t nValues)
+fmi3Status fmi3GetInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
+                       size_t nValueReferences, fmi3Int8 values[], size_t nValues) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -537,7 +543,8 @@ fmi3Status fmi3GetInt8(fmi3Instance instance, const fmi3ValueReference valueRefe
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetInt8");
 }
 
-fmi3Status fmi3GetUInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt8 values[], size_t nValues)
+fmi3Status fmi3GetUInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
+                        size_t nValueReferences, fmi3UInt8 values[], size_t nValues) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -547,7 +554,8 @@ fmi3Status fmi3GetUInt8(fmi3Instance instance, const fmi3ValueReference valueRef
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetUInt8");
 }
 
-fmi3Status fmi3GetInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Int16 values[], size_t nValues)
+fmi3Status fmi3GetInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
+                        size_t nValueReferences, fmi3Int16 values[], size_t nValues) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -557,7 +565,8 @@ fmi3Status fmi3GetInt16(fmi3Instance instance, const fmi3ValueReference valueRef
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetInt16");
 }
 
-fmi3Status fmi3GetUInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt16 values[], size_t nValues)
+fmi3Status fmi3GetUInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
+                         size_t nValueReferences, fmi3UInt16 values[], size_t nValues) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -567,7 +576,8 @@ fmi3Status fmi3GetUInt16(fmi3Instance instance, const fmi3ValueReference valueRe
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetUInt16");
 }
 
-fmi3Status fmi3GetUInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt32 values[], size_t nValues)
+fmi3Status fmi3GetUInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
+                         size_t nValueReferences, fmi3UInt32 values[], size_t nValues) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -577,7 +587,8 @@ fmi3Status fmi3GetUInt32(fmi3Instance instance, const fmi3ValueReference valueRe
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetUInt32");
 }
 
-fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Int64 values[], size_t nValues)
+fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
+                        size_t nValueReferences, fmi3Int64 values[], size_t nValues) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -587,7 +598,8 @@ fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueReference valueRef
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetInt64");
 }
 
-fmi3Status fmi3GetUInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt64 values[], size_t nValues)
+fmi3Status fmi3GetUInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
+                         size_t nValueReferences, fmi3UInt64 values[], size_t nValues) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -597,7 +609,8 @@ fmi3Status fmi3GetUInt64(fmi3Instance instance, const fmi3ValueReference valueRe
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetUInt64");
 }
 
-fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3String values[], size_t nValues)
+fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                         size_t nValueReferences, fmi3String values[], size_t nValues)
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -607,7 +620,9 @@ fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference valueRe
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetString");
 }
 
-fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, size_t valueSizes[], fmi3Binary values[], size_t nValues)
+fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
+                         size_t nValueReferences, size_t valueSizes[], fmi3Binary values[], /* NOLINT(readability-non-const-parameter) */
+                         size_t nValues)
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -618,7 +633,8 @@ fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueRe
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetBinary");
 }
 
-fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Clock values[])
+fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
+                        size_t nValueReferences, fmi3Clock values[]) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -627,7 +643,8 @@ fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueRef
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetClock");
 }
 
-fmi3Status fmi3SetFloat32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Float32 values[], size_t nValues)
+fmi3Status fmi3SetFloat32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                          size_t nValueReferences, const fmi3Float32 values[], size_t nValues)
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -637,7 +654,8 @@ fmi3Status fmi3SetFloat32(fmi3Instance instance, const fmi3ValueReference valueR
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetFloat32");
 }
 
-fmi3Status fmi3SetInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Int8 values[], size_t nValues)
+fmi3Status fmi3SetInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                       size_t nValueReferences, const fmi3Int8 values[], size_t nValues)
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -647,7 +665,8 @@ fmi3Status fmi3SetInt8(fmi3Instance instance, const fmi3ValueReference valueRefe
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetInt8");
 }
 
-fmi3Status fmi3SetUInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt8 values[], size_t nValues)
+fmi3Status fmi3SetUInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                        size_t nValueReferences, const fmi3UInt8 values[], size_t nValues)
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -657,7 +676,8 @@ fmi3Status fmi3SetUInt8(fmi3Instance instance, const fmi3ValueReference valueRef
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetUInt8");
 }
 
-fmi3Status fmi3SetInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Int16 values[], size_t nValues)
+fmi3Status fmi3SetInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                        size_t nValueReferences, const fmi3Int16 values[], size_t nValues)
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -667,7 +687,8 @@ fmi3Status fmi3SetInt16(fmi3Instance instance, const fmi3ValueReference valueRef
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetInt16");
 }
 
-fmi3Status fmi3SetUInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt16 values[], size_t nValues)
+fmi3Status fmi3SetUInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                         size_t nValueReferences, const fmi3UInt16 values[], size_t nValues)
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -677,7 +698,8 @@ fmi3Status fmi3SetUInt16(fmi3Instance instance, const fmi3ValueReference valueRe
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetUInt16");
 }
 
-fmi3Status fmi3SetUInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt32 values[], size_t nValues)
+fmi3Status fmi3SetUInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                         size_t nValueReferences, const fmi3UInt32 values[], size_t nValues)
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -687,7 +709,8 @@ fmi3Status fmi3SetUInt32(fmi3Instance instance, const fmi3ValueReference valueRe
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetUInt32");
 }
 
-fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Int64 values[], size_t nValues)
+fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                        size_t nValueReferences, const fmi3Int64 values[], size_t nValues)
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -697,7 +720,8 @@ fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueReference valueRef
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetInt64");
 }
 
-fmi3Status fmi3SetUInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt64 values[], size_t nValues)
+fmi3Status fmi3SetUInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                         size_t nValueReferences, const fmi3UInt64 values[], size_t nValues)
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -707,7 +731,8 @@ fmi3Status fmi3SetUInt64(fmi3Instance instance, const fmi3ValueReference valueRe
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetUInt64");
 }
 
-fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3String values[], size_t nValues)
+fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                         size_t nValueReferences, const fmi3String values[], size_t nValues)
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -717,7 +742,9 @@ fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueRe
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetString");
 }
 
-fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const size_t valueSizes[], const fmi3Binary values[], size_t nValues)
+fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                         size_t nValueReferences, const size_t valueSizes[],
+                         const fmi3Binary values[], size_t nValues)
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -728,7 +755,8 @@ fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueRe
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetBinary");
 }
 
-fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Clock values[])
+fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                        size_t nValueReferences, const fmi3Clock values[])
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -737,7 +765,8 @@ fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueRef
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetClock");
 }
 
-fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference, size_t* nDependencies)
+fmi3Status fmi3GetNumberOfVariableDependencies(
+    fmi3Instance instance, fmi3ValueReference valueReference, size_t* nDependencies) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)valueReference;
@@ -745,7 +774,12 @@ fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueR
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetNumberOfVariableDependencies");
 }
 
-fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent, size_t elementIndicesOfDependent[], fmi3ValueReference independents[], size_t elementIndicesOfIndependents[], fmi3DependencyKind dependencyKinds[], size_t nDependencies)
+fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent,
+                                       size_t elementIndicesOfDependent[], /* NOLINT(readability-non-const-parameter) */
+                                       fmi3ValueReference independents[], /* NOLINT(readability-non-const-parameter) */
+                                       size_t elementIndicesOfIndependents[], /* NOLINT(readability-non-const-parameter) */
+                                       fmi3DependencyKind dependencyKinds[], /* NOLINT(readability-non-const-parameter) */
+                                       size_t nDependencies)
 {
     INSTANCE(instance);
     (void)dependent;
@@ -778,7 +812,8 @@ fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState* FMUState)
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3FreeFMUState");
 }
 
-fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t* size)
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState,
+                                      size_t* size) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)FMUState;
@@ -786,7 +821,8 @@ fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUSta
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SerializedFMUStateSize");
 }
 
-fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[], size_t size)
+fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState,
+                                 fmi3Byte serializedState[], size_t size) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)FMUState;
@@ -795,7 +831,8 @@ fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, f
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SerializeFMUState");
 }
 
-fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size, fmi3FMUState* FMUState)
+fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[],
+                                   size_t size, fmi3FMUState* FMUState)
 {
     INSTANCE(instance);
     (void)serializedState;
@@ -804,7 +841,11 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3DeserializeFMUState");
 }
 
-fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns, const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity)
+fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance,
+                                        const fmi3ValueReference unknowns[], size_t nUnknowns, /* NOLINT(readability-non-const-parameter) */
+                                        const fmi3ValueReference knowns[], size_t nKnowns, /* NOLINT(readability-non-const-parameter) */
+                                        const fmi3Float64 seed[], size_t nSeed, /* NOLINT(readability-non-const-parameter) */
+                                        fmi3Float64 sensitivity[], size_t nSensitivity) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)unknowns;
@@ -818,7 +859,10 @@ fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueRe
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetDirectionalDerivative");
 }
 
-fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns, const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity)
+fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], /* NOLINT(readability-non-const-parameter) */
+                                    size_t nUnknowns, const fmi3ValueReference knowns[], /* NOLINT(readability-non-const-parameter) */
+                                    size_t nKnowns, const fmi3Float64 seed[], size_t nSeed, /* NOLINT(readability-non-const-parameter) */
+                                    fmi3Float64 sensitivity[], size_t nSensitivity) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)unknowns;
@@ -846,7 +890,10 @@ fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance)
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3ExitConfigurationMode");
 }
 
-fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[])
+fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance,
+                                  const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
+                                  size_t nValueReferences, fmi3Float64 intervals[], /* NOLINT(readability-non-const-parameter) */
+                                  fmi3IntervalQualifier qualifiers[]) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -856,7 +903,10 @@ fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReferenc
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetIntervalDecimal");
 }
 
-fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[], fmi3IntervalQualifier qualifiers[])
+fmi3Status fmi3GetIntervalFraction(fmi3Instance instance,
+                                   const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
+                                   size_t nValueReferences, fmi3UInt64 counters[], /* NOLINT(readability-non-const-parameter) */
+                                   fmi3UInt64 resolutions[], fmi3IntervalQualifier qualifiers[]) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -867,7 +917,9 @@ fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReferen
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetIntervalFraction");
 }
 
-fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Float64 shifts[])
+fmi3Status fmi3GetShiftDecimal(fmi3Instance instance,
+                               const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
+                               size_t nValueReferences, fmi3Float64 shifts[]) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -876,7 +928,10 @@ fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference v
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetShiftDecimal");
 }
 
-fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[])
+fmi3Status fmi3GetShiftFraction(fmi3Instance instance,
+                                const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
+                                size_t nValueReferences, fmi3UInt64 counters[], /* NOLINT(readability-non-const-parameter) */
+                                fmi3UInt64 resolutions[]) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -886,7 +941,9 @@ fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference 
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetShiftFraction");
 }
 
-fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Float64 intervals[])
+fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance,
+                                  const fmi3ValueReference valueReferences[],
+                                  size_t nValueReferences, const fmi3Float64 intervals[])
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -895,7 +952,10 @@ fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReferenc
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetIntervalDecimal");
 }
 
-fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
+fmi3Status fmi3SetIntervalFraction(fmi3Instance instance,
+                                   const fmi3ValueReference valueReferences[],
+                                   size_t nValueReferences, const fmi3UInt64 counters[],
+                                   const fmi3UInt64 resolutions[])
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -905,7 +965,9 @@ fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReferen
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetIntervalFraction");
 }
 
-fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Float64 shifts[])
+fmi3Status fmi3SetShiftDecimal(fmi3Instance instance,
+                               const fmi3ValueReference valueReferences[],
+                               size_t nValueReferences, const fmi3Float64 shifts[])
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -914,7 +976,10 @@ fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference v
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetShiftDecimal");
 }
 
-fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
+fmi3Status fmi3SetShiftFraction(fmi3Instance instance,
+                                const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, const fmi3UInt64 counters[],
+                                const fmi3UInt64 resolutions[])
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -931,7 +996,10 @@ fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance)
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3EvaluateDiscreteStates");
 }
 
-fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues)
+fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance,
+                                    const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
+                                    size_t nValueReferences, const fmi3Int32 orders[], /* NOLINT(readability-non-const-parameter) */
+                                    fmi3Float64 values[], size_t nValues) /* NOLINT(readability-non-const-parameter) */
 {
     INSTANCE(instance);
     (void)valueReferences;
@@ -942,7 +1010,8 @@ fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueRefere
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetOutputDerivatives");
 }
 
-fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference, fmi3Float64 activationTime)
+fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
+                                      fmi3Float64 activationTime)
 {
     INSTANCE(instance);
     (void)clockReference;

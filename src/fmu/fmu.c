@@ -471,11 +471,12 @@ atd_fmu *atd_fmu_create(const char *instance_name, const char *resource_dir, int
     f->u = alloc_n(f->lay.nu, sizeof *f->u, &ok);
     f->pval = alloc_n(f->lay.np, sizeof *f->pval, &ok);
     f->pset = alloc_n(f->lay.np, sizeof *f->pset, &ok);
-    f->pinfo = alloc_n(f->lay.np, sizeof *f->pinfo, &ok);
+    f->pinfo = alloc_n(f->lay.np, sizeof(atd_param_info), &ok);
     f->pnames = alloc_n(f->lay.np, sizeof *f->pnames, &ok);
     f->pvals = alloc_n(f->lay.np, sizeof *f->pvals, &ok);
     f->conn = alloc_n(f->lay.nu, sizeof *f->conn, &ok);
-    f->uprof = alloc_n(f->lay.nu, sizeof *f->uprof, &ok);
+    /* an array of pointers */
+    f->uprof = alloc_n(f->lay.nu, sizeof *f->uprof, &ok); /* NOLINT(bugprone-sizeof-expression) */
     f->roots = alloc_n(f->lay.ng, sizeof *f->roots, &ok);
     f->sref = alloc_n(f->lay.ng, sizeof *f->sref, &ok);
     if (!ok) {
@@ -664,7 +665,10 @@ static char kind_of(const atd_fmu *f, unsigned vr)
         return 0;
     }
     atd_param_kind k = f->pinfo[vr - f->lay.p0].kind;
-    return k == ATD_PARAM_BOOL ? 'b' : k == ATD_PARAM_INT || k == ATD_PARAM_LONG ? 'i' : 'r';
+    if (k == ATD_PARAM_BOOL) {
+        return 'b';
+    }
+    return k == ATD_PARAM_INT || k == ATD_PARAM_LONG ? 'i' : 'r';
 }
 
 static const char *kind_word(char kind)

@@ -27,6 +27,14 @@ static void profiles(atd_scenario *s, atd_profile *p[BLOB_PROFILES])
     }
 }
 
+static void profiles_const(const atd_scenario *s, const atd_profile *p[BLOB_PROFILES])
+{
+    for (int k = 0; k < ATD_PROF_COUNT; k++) {
+        p[k] = (const atd_profile *)((const unsigned char *)s +
+                                     atd_profile_spec_of((atd_profile_id)k)->offset);
+    }
+}
+
 static size_t header_len(void)
 {
     return sizeof BLOB_MAGIC + BLOB_VERSION_LEN + sizeof(uint64_t);
@@ -35,8 +43,8 @@ static size_t header_len(void)
 int atd_scenario_blob_write(atd_ctx *ctx, const atd_scenario *s, unsigned char **buf,
                             size_t *len)
 {
-    atd_profile *p[BLOB_PROFILES];
-    profiles((atd_scenario *)(uintptr_t)s, p);
+    const atd_profile *p[BLOB_PROFILES];
+    profiles_const(s, p);
     size_t n = header_len() + sizeof *s;
     for (size_t k = 0; k < BLOB_PROFILES; k++) {
         n += sizeof(uint64_t) + 2 * p[k]->n * sizeof(double);

@@ -9,8 +9,10 @@
 # Each of the paper's six scenarios is exported as FMI 2.0 and 3.0 and run by fmusim as model
 # exchange with its CVODE (the scenario's tolerance) and as co-simulation (a step per output
 # interval); the rig and one driveline also with its explicit Euler method (one step per
-# output interval). tests/fmu/compare.py compares each with `atdrive run`: model exchange
-# within 1e-3 of each column's scale, co-simulation and Euler within 3e-2 (docs/fmu.md).
+# output interval); a driveline FMU exported with --fixed-step is compared with
+# `atdrive run --fixed-step`. tests/fmu/compare.py compares each with `atdrive run`: model
+# exchange within 1e-3 of each column's scale, co-simulation and Euler within 3e-2, the fixed
+# step within 1e-9 (docs/fmu.md).
 # usage: sh fmu.sh ATDRIVE SOURCE_DIR WORK_DIR
 set -u
 # shellcheck source=../testlib.sh
@@ -22,6 +24,7 @@ expect 0 "usage: atdrive fmu" "$cli" fmu --help
 expect 2 "allowed 2 \(FMI 2.0\) or 3" "$cli" fmu "$src/scenarios/fig04_rig_open.cfg" --fmi 4 --out "$work/x.fmu"
 expect 2 "allowed me, cs or both" "$cli" fmu "$src/scenarios/fig04_rig_open.cfg" --fmi 2 --kind xx --out "$work/x.fmu"
 expect 2 "must end in .fmu" "$cli" fmu "$src/scenarios/fig04_rig_open.cfg" --fmi 2 --out "$work/x.zip"
+expect 2 "fixed-step" "$cli" fmu "$src/scenarios/fig04_rig_open.cfg" --fmi 2 --fixed-step -1 --out "$work/x.fmu"
 expect 1 "no_such.cfg" "$cli" fmu "$work/no_such.cfg" --fmi 2 --out "$work/x.fmu"
 check "[ ! -e '$work/x.fmu' ]" "a failed export left a file"
 expect 0 "FMI 3.0 model exchange, 8 states, 8 event indicators, 2 inputs" \
@@ -109,4 +112,17 @@ for scn in fig04_rig_open fig04_rig_lockup fig07_accel_no_lockup fig07_accel_loc
 done
 run fig04_rig_lockup_fmi2_me_euler fig04_rig_lockup 2 me 3e-2 --solver euler
 run fig07_accel_lockup_fmi3_me_euler fig07_accel_lockup 3 me 3e-2 --solver euler --output-interval 0.001
+# Co-simulation with the fixed-step mode (--fixed-step), steps of ten grid steps: the run of
+# `atdrive run --fixed-step` on the same grid, to round-off.
+if "$cli" fmu "$src/scenarios/fig07_accel_lockup.cfg" --fmi 3 --kind cs --fixed-step 1e-3 \
+        --out "$work/fig07_accel_lockup_fixed_3.fmu" > /dev/null &&
+    "$cli" run "$src/scenarios/fig07_accel_lockup.cfg" --fixed-step 1e-3 --out "$work/run_fixed" > /dev/null &&
+    "$fmusim" --interface-type cs --output-interval 0.01 --output-file "$work/fixed.csv" \
+        "$work/fig07_accel_lockup_fixed_3.fmu" > "$work/fixed.log" 2>&1 &&
+    result=$("$py" "$compare" "$work/run_fixed/fig07_accel_lockup.csv" "$work/fixed.csv" 1e-9 0.01 --skip "$skip"); then
+    ok
+else
+    bad "co-simulation with the fixed-step mode differs from atdrive run --fixed-step: $(printf '%s' "${result:-}" | tail -1)"
+fi
+echo "fig07_accel_lockup_fmi3_cs_fixed_step: $(printf '%s' "${result:-}" | tail -1)"
 finish
