@@ -14,3 +14,17 @@ add_custom_target(bench COMMAND atdrive-bench DEPENDS atdrive-bench
 add_test(NAME bench_smoke
          COMMAND atdrive-bench --repeat 1 --fixed-runs 2 --batch 4
                  --csv ${CMAKE_CURRENT_BINARY_DIR}/bench_smoke.csv)
+
+# The cost of an FMU's co-simulation step against the native fixed-step mode (docs/fmu.md):
+# `./build/bench/atdrive-bench-fmu`. The FMU's sources are compiled in.
+file(GLOB ATD_BENCH_FMU_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/fmu/*.c)
+add_executable(atdrive-bench-fmu bench_fmu.c ${ATD_BENCH_FMU_SOURCES})
+target_compile_options(atdrive-bench-fmu PRIVATE ${ATD_WARNINGS})
+target_include_directories(atdrive-bench-fmu PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_include_directories(atdrive-bench-fmu SYSTEM PRIVATE ${PROJECT_SOURCE_DIR}/third_party/fmi)
+target_link_libraries(atdrive-bench-fmu PRIVATE atdrive_static)
+target_compile_definitions(atdrive-bench-fmu PRIVATE ATD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# One compile command per file for the static analysis (as atdrive_cli_commands_light): the
+# FMU's sources are atdrive_fmu's.
+set_target_properties(atdrive-bench-fmu PROPERTIES EXPORT_COMPILE_COMMANDS OFF)
+add_test(NAME bench_fmu_smoke COMMAND atdrive-bench-fmu --seconds 0.5 --repeat 1)

@@ -17,3 +17,13 @@ target_include_directories(fuzz_cli PRIVATE ${PROJECT_SOURCE_DIR}/tools ${PROJEC
 target_link_libraries(fuzz_cli PRIVATE atdrive_writers atdrive_static PkgConfig::GSL)
 target_link_options(fuzz_cli PRIVATE -fsanitize=fuzzer)
 target_compile_definitions(fuzz_cli PRIVATE ATD_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/scenarios")
+
+# Sequences of FMI calls on the FMU library's sources, compiled into the harness.
+file(GLOB ATD_FUZZ_FMU_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/fmu/*.c)
+add_executable(fuzz_fmi fuzz_fmi.c ${ATD_FUZZ_FMU_SOURCES})
+target_compile_options(fuzz_fmi PRIVATE ${ATD_WARNINGS})
+target_include_directories(fuzz_fmi PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_include_directories(fuzz_fmi SYSTEM PRIVATE ${PROJECT_SOURCE_DIR}/third_party/fmi)
+target_link_libraries(fuzz_fmi PRIVATE atdrive_static)
+target_link_options(fuzz_fmi PRIVATE -fsanitize=fuzzer)
+target_compile_definitions(fuzz_fmi PRIVATE ATD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -12,7 +12,7 @@ seconds=${1:-60}
 dir=build-fuzz
 CC=clang cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DATD_SANITIZE=ON \
     -DATD_FUZZ=ON -DBUILD_TESTING=OFF > /dev/null
-cmake --build "$dir" -j"$(nproc)" --target fuzz_scenario fuzz_params fuzz_cycle fuzz_cli
+cmake --build "$dir" -j"$(nproc)" --target fuzz_scenario fuzz_params fuzz_cycle fuzz_cli fuzz_fmi
 
 # libconfig's own leaks (tests/lsan.supp) are not findings.
 LSAN_OPTIONS="suppressions=$here/tests/lsan.supp:print_suppressions=0"
@@ -23,7 +23,8 @@ mkdir -p "$dir/artifacts"
 # Seeds: the shipped scenario and parameter files; for the argument parsers, the command lines
 # of the documentation (a command byte, then NUL-separated arguments).
 rm -rf "$dir/seeds"
-mkdir -p "$dir/seeds/fuzz_scenario" "$dir/seeds/fuzz_params" "$dir/seeds/fuzz_cycle" "$dir/seeds/fuzz_cli"
+mkdir -p "$dir/seeds/fuzz_scenario" "$dir/seeds/fuzz_params" "$dir/seeds/fuzz_cycle" "$dir/seeds/fuzz_cli" \
+    "$dir/seeds/fuzz_fmi"
 cp scenarios/*.cfg tests/scenarios/*.cfg "$dir/seeds/fuzz_scenario/"
 cp params/*.cfg "$dir/seeds/fuzz_params/"
 cp cycles/*.csv cycles/*.txt "$dir/seeds/fuzz_cycle/"
@@ -36,6 +37,14 @@ printf '\001--pump-speed-rpm\0002000\000--sr-min\0000\000--sr-max\0002\000--sr-s
 printf '\001--params\000p.cfg\000--out\000m.csv\000--sr-step\0001e-6' > "$s/map_out"
 printf '\002params/engine_2l.cfg' > "$s/check"
 
+# FMI call sequences (fuzz/fuzz_fmi.c): instantiate, initialize, step, get; the model-exchange
+# round of an importer; forbidden orders.
+f="$dir/seeds/fuzz_fmi"
+printf '\002\000\000\000\000\000\000\001\000\000\000\000\000\002\000\000\000\000\000\016\000\000\000\003\000\003\002\000\002\000\000' > "$f/cs2"
+printf '\003\000\000\000\000\000\000\001\000\000\000\000\000\002\000\000\000\000\000\016\000\000\000\003\000' > "$f/cs3"
+printf '\000\000\000\000\000\000\000\001\000\000\000\000\000\002\000\000\000\000\000\013\000\000\001\000\000\014\000\000\000\000\000\005\000\000\000\003\000\010\000\000\000\000\010\015\000\000\001\000\000' > "$f/me2"
+printf '\001\000\000\000\000\000\000\016\000\000\000\000\000\020\000\000\000\000\000\021' > "$f/order3"
+
 # A dictionary of every key the file formats document, and libconfig's syntax.
 dict="$dir/seeds/keys.dict"
 grep -oh '`[a-z_][a-z_0-9]*`' docs/file-formats.md | tr -d '`' | sort -u | sed 's/.*/"&"/' > "$dict"
@@ -43,7 +52,7 @@ printf '%s\n' '"@include"' '" = "' '";"' '"{"' '"}"' '"["' '"]"' '"("' '")"' '"1
     '"99999999999"' '"0x7fffffffL"' '"true"' '"false"' '"\""' >> "$dict"
 
 total=0
-for h in fuzz_scenario fuzz_params fuzz_cycle fuzz_cli; do
+for h in fuzz_scenario fuzz_params fuzz_cycle fuzz_cli fuzz_fmi; do
     bin="$dir/fuzz/$h"
     if [ -d "tests/fuzz/$h" ] && [ -n "$(ls "tests/fuzz/$h")" ]; then
         "$bin" -close_fd_mask=3 "tests/fuzz/$h"/* > "$dir/$h-regressions.log" 2>&1 || {
@@ -55,7 +64,7 @@ for h in fuzz_scenario fuzz_params fuzz_cycle fuzz_cli; do
     corpus="$dir/corpus/$h"
     mkdir -p "$corpus"
     extra=""
-    if [ "$h" != fuzz_cli ]; then
+    if [ "$h" != fuzz_cli ] && [ "$h" != fuzz_fmi ]; then
         extra="-dict=$dict"
     fi
     # shellcheck disable=SC2086

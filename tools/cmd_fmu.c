@@ -29,6 +29,10 @@
 #include <zip.h>
 #endif
 
+#ifndef ATD_FMU_LIBRARY_NAME
+#define ATD_FMU_LIBRARY_NAME "atdrive_fmu.so"
+#endif
+
 static void fmu_usage(FILE *f)
 {
     fprintf(f,
@@ -45,6 +49,15 @@ static void fmu_usage(FILE *f)
             "step H seconds, events located) instead of CVODE; a communication step must\n"
             "then be at least H, and a multiple of H keeps the grid. docs/fmu.md.\n");
 }
+
+typedef struct export_spec {
+    int fmi;     /* 2 or 3 */
+    int me, cs;  /* the interfaces */
+    char id[128]; /* modelIdentifier */
+    char token[40];
+} export_spec;
+
+#ifdef ATD_HAVE_LIBZIP
 
 /* ---- a growing text buffer ------------------------------------------------------------------ */
 
@@ -111,13 +124,6 @@ static const char *esc(const char *text, char *out, size_t len)
 }
 
 /* ---- modelDescription.xml ---------------------------------------------------------------- */
-
-typedef struct export_spec {
-    int fmi;     /* 2 or 3 */
-    int me, cs;  /* the interfaces */
-    char id[128]; /* modelIdentifier */
-    char token[40];
-} export_spec;
 
 static int has_unit(const char *unit)
 {
@@ -457,7 +463,6 @@ static int library_path(char *out, size_t len)
     return w > 0 && (size_t)w < len ? 0 : -1;
 }
 
-#ifdef ATD_HAVE_LIBZIP
 static int zip_add_buffer(zip_t *z, const char *name, const void *data, size_t len)
 {
     zip_source_t *src = zip_source_buffer(z, data, len, 0);
@@ -566,6 +571,7 @@ int atd_cmd_fmu(int argc, char **argv)
         return ATD_EXIT_USAGE;
     }
 #ifndef ATD_HAVE_LIBZIP
+    (void)fixed_step;
     atd_cli_line(stderr, "atdrive fmu: this atdrive was built without libzip, which writes the "
                  "FMU archive (Debian libzip-dev; configure again)");
     return ATD_EXIT_FAIL;

@@ -77,6 +77,11 @@ struct atd_fmu {
     int first_update;    /* the initial event iteration is still to come */
     int dx_valid, g_valid, y_valid;
     atd_solver_opts opts;
+    /* Co-simulation with the fixed-step mode: one integrator for the run, restarted only
+     * where a discrete input changed or a step left its grid. */
+    atd_fixed *fx;
+    double fx_t0;    /* the time of its last start: its grid is fx_t0 + k*step_s */
+    int fx_restart;  /* 1: start it again at the next step */
 };
 
 /* ---- messages ------------------------------------------------------------------------- */
@@ -386,6 +391,7 @@ void atd_fmu_destroy(atd_fmu *f)
     if (f == NULL) {
         return;
     }
+    atd_fixed_destroy(f->fx);
     atd_assembly_destroy(f->a);
     atd_scenario_destroy(f->scn);
     atd_ctx_destroy(f->ctx);
@@ -511,6 +517,8 @@ atd_fmu_status atd_fmu_reset(atd_fmu *f)
     f->any_conn = 0;
     f->t0 = f->t = f->t_floor = f->scn->t_start_s;
     f->first_update = 0;
+    atd_fixed_destroy(f->fx);
+    f->fx = NULL;
     atd_ctx_clear(f->ctx);
     f->st = ST_INSTANTIATED;
     if (build(f) != ATD_FMU_OK) {
@@ -796,6 +804,9 @@ static atd_fmu_status set_input(atd_fmu *f, size_t k, double value)
                     info->discrete ? " and " : ", ", info->max, info->discrete ? "" : "]",
                     var->unit);
     }
+    if (info->discrete && (!f->conn[k] || f->u[k] != value)) {
+        f->fx_restart = 1; /* its change acts through the initial update of a new segment */
+    }
     f->u[k] = value;
     f->conn[k] = 1;
     f->any_conn = 1;
@@ -1037,6 +1048,46 @@ atd_fmu_status atd_fmu_enter_continuous_mode(atd_fmu *f)
 
 /* ---- co-simulation ----------------------------------------------------------------------- */
 
+/* A communication step to t_end with the run's fixed-step integrator, when t_end is on its
+ * grid; ATD_FMU_DISCARD when it is not (the caller then runs the step on its own). */
+static atd_fmu_status fixed_step_to(atd_fmu *f, double t_end)
+{
+    double step = f->opts.fixed.step_s;
+    if (f->fx == NULL) {
+        f->fx = atd_fixed_create(f->ctx, &f->wrap, &f->opts);
+        if (f->fx == NULL) {
+            return model_fail(f, "the fixed-step integrator", -1);
+        }
+        f->fx_restart = 1;
+    }
+    double k = f->fx_restart ? (t_end - f->t) / step : (t_end - f->fx_t0) / step;
+    if (k < 0.5 || fabs(k - nearbyint(k)) > 1e-6) {
+        f->fx_restart = 1;
+        return ATD_FMU_DISCARD;
+    }
+    if (f->fx_restart) {
+        int rc = atd_fixed_start(f->fx, f->t, INFINITY, step, f->x, NULL, NULL);
+        if (rc != ATD_OK) {
+            return model_fail(f, "the step", rc);
+        }
+        f->fx_t0 = f->t;
+        f->fx_restart = 0;
+    }
+    double tol = 1e-9 * step;
+    while (atd_fixed_time(f->fx) < t_end - tol) {
+        int rc = atd_fixed_step(f->fx);
+        if (rc != ATD_OK) {
+            f->fx_restart = 1;
+            return model_fail(f, "the step", rc);
+        }
+    }
+    memcpy(f->x, atd_fixed_state(f->fx), f->lay.nx * sizeof *f->x);
+    f->t = t_end;
+    f->t_floor = t_end;
+    invalidate(f);
+    return ATD_FMU_OK;
+}
+
 atd_fmu_status atd_fmu_do_step(atd_fmu *f, double t, double h)
 {
     if (allowed(f, IN(ST_STEP), "DoStep") != ATD_FMU_OK) {
@@ -1051,12 +1102,25 @@ atd_fmu_status atd_fmu_do_step(atd_fmu *f, double t, double h)
         return fail(f, "DoStep: communication step size %.17g s must be finite and > 0", h);
     }
     double t_end = f->t + h;
-    int rc = atd_simulate(f->ctx, &f->wrap, f->t, t_end, h, f->x, &f->opts, NULL, NULL, NULL);
+    if (f->opts.method == ATD_SOLVER_FIXED_STEP) {
+        atd_fmu_status s = fixed_step_to(f, t_end);
+        if (s != ATD_FMU_DISCARD) {
+            return s;
+        }
+    }
+    atd_solver_opts o = f->opts;
+    if (o.method == ATD_SOLVER_FIXED_STEP && o.fixed.step_s > t_end - f->t &&
+        o.fixed.step_s - (t_end - f->t) <= 1e-9 * o.fixed.step_s) {
+        /* a communication step of one fixed step, shortened by the rounding of t + h */
+        o.fixed.step_s = t_end - f->t;
+    }
+    int rc = atd_simulate(f->ctx, &f->wrap, f->t, t_end, h, f->x, &o, NULL, NULL, NULL);
     if (rc != ATD_OK) {
         return model_fail(f, "the step", rc);
     }
     f->t = t_end;
     f->t_floor = t_end;
+    f->fx_restart = 1;
     invalidate(f);
     return ATD_FMU_OK;
 }

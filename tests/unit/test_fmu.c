@@ -186,15 +186,16 @@ static int unzip_all(const char *fmu, const char *dir)
     return 0;
 }
 
-static int export_fmu(const char *scenario, int fmi, const char *name, fmu_files *ff)
+static int export_fmu_with(const char *scenario, int fmi, const char *name, const char *extra,
+                           fmu_files *ff)
 {
     char fmu[1024], cmd[8192];
     snprintf(fmu, sizeof fmu, "%s/tests/fmu_work/%s.fmu", ATD_BINARY_DIR, name);
     snprintf(ff->dir, sizeof ff->dir, "%s/tests/fmu_work/%s", ATD_BINARY_DIR, name);
     snprintf(cmd, sizeof cmd,
              "mkdir -p '%s' && rm -rf '%s' && mkdir -p '%s' && '%s' fmu '%s/%s' --fmi %d --kind both "
-             "--out '%s' > /dev/null",
-             ff->dir, ff->dir, ff->dir, ATD_CLI, ATD_SOURCE_DIR, scenario, fmi, fmu);
+             "%s --out '%s' > /dev/null",
+             ff->dir, ff->dir, ff->dir, ATD_CLI, ATD_SOURCE_DIR, scenario, fmi, extra, fmu);
     if (system(cmd) != 0 || unzip_all(fmu, ff->dir) != 0) {
         fprintf(stderr, "export or unzip of %s failed\n", fmu);
         return -1;
@@ -203,6 +204,11 @@ static int export_fmu(const char *scenario, int fmi, const char *name, fmu_files
     snprintf(xml, sizeof xml, "%s/modelDescription.xml", ff->dir);
     ff->xml = atd_test_read_text(xml);
     return ff->xml != NULL ? 0 : -1;
+}
+
+static int export_fmu(const char *scenario, int fmi, const char *name, fmu_files *ff)
+{
+    return export_fmu_with(scenario, fmi, name, "", ff);
 }
 
 /* Number of occurrences of needle in text. */
@@ -494,9 +500,12 @@ static void run_me(const fmi2_api *f, const fmu_files *ff, const atd_scenario *s
 
 /* ---- co-simulation ---------------------------------------------------------------------------- */
 
-/* Steps of `every` output intervals; rows at each communication point. */
-static int run_cs2(const fmi2_api *f, fmi2Component c, const atd_scenario *s, const atd_model *m,
-                   size_t np, int every, rows *out)
+/* Steps of `every` output intervals; rows at each communication point. With a profile, the
+ * input uvr is set before every step to the profile's value at the middle of the step (the
+ * host drives it; the other inputs still follow the scenario). */
+static int run_cs2_input(const fmi2_api *f, fmi2Component c, const atd_scenario *s,
+                         const atd_model *m, size_t np, int every, rows *out,
+                         fmi2ValueReference uvr, const atd_profile *prof)
 {
     atd_fmu_layout l = atd_fmu_layout_of(m, np);
     fmi2ValueReference yvr[MAX_Y];
@@ -521,12 +530,24 @@ static int run_cs2(const fmi2_api *f, fmi2Component c, const atd_scenario *s, co
         }
         long next = k + every < n ? k + every : n;
         double h = s->t_start_s + (double)next * s->output_interval_s - t;
+        if (prof != NULL) {
+            double u = atd_profile_eval(prof, t + 0.5 * h);
+            if (f->SetReal(c, &uvr, 1, &u) != fmi2OK) {
+                return -1;
+            }
+        }
         if (f->DoStep(c, t, h, fmi2True) != fmi2OK) {
             return -1;
         }
         k = next - every;
     }
     return f->Terminate(c) == fmi2OK ? 0 : -1;
+}
+
+static int run_cs2(const fmi2_api *f, fmi2Component c, const atd_scenario *s, const atd_model *m,
+                   size_t np, int every, rows *out)
+{
+    return run_cs2_input(f, c, s, m, np, every, out, 0, NULL);
 }
 
 /* ---- forbidden calls ---------------------------------------------------------------------------- */
@@ -735,6 +756,23 @@ static void test_scenario(const char *file, const char *name, const char *skip, 
                 f.FreeInstance(c2);
             }
             rows_free(&first);
+            /* the rig's pump torque set by the host each step, the lock-up command left to the
+             * scenario: the run of the profile within the error of a held input */
+            if (s->kind == ATD_SCENARIO_RIG) {
+                log_sink sink = {0};
+                fmi2CallbackFunctions cb;
+                fmi2Component c = instantiate2(&f, &ff, fmi2CoSimulation, &sink, &cb);
+                atd_fmu_layout l = atd_fmu_layout_of(m, np);
+                rows cs = {0};
+                ATD_CHECK(c != NULL && run_cs2_input(&f, c, s, m, np, 1, &cs, l.u0,
+                                                     &s->rig.pump_torque_Nm) == 0);
+                d = largest_difference(&ref, &cs, m->output_vars, skip, &common, worst, sizeof worst);
+                printf("%s co-simulation, the pump torque set by the host each step: largest "
+                       "difference %.3g (%s)\n", tag, d, worst);
+                ATD_CHECK(d <= tol_cs && common > 10 && sink.errors == 0);
+                rows_free(&cs);
+                f.FreeInstance(c);
+            }
             check_errors2(&f, &ff, s, m, np);
             dlclose(f.lib);
         } else {
@@ -851,6 +889,46 @@ static void test_scenario(const char *file, const char *name, const char *skip, 
                 ATD_CHECK(d <= 5e-2 && d0 > 10.0 * d);
                 rows_free(&cs);
                 rows_free(&heavy);
+                atd_scenario_destroy(s2);
+                f.FreeInstance(c);
+                dlclose(f.lib);
+            }
+            free(ff.xml);
+        }
+    }
+    /* co-simulation with the fixed-step mode (--fixed-step), steps of ten grid steps: the
+     * library's fixed-step run of the scenario on the same grid, to round-off */
+    {
+        fmu_files ff = {0};
+        char tag[160];
+        snprintf(tag, sizeof tag, "%s_fixed", name);
+        if (export_fmu_with(file, 2, tag, "--fixed-step 1e-3", &ff) == 0) {
+            const char *mi = strstr(ff.xml, "modelIdentifier=\"");
+            char id[128] = "";
+            if (mi != NULL) {
+                sscanf(mi + strlen("modelIdentifier=\""), "%127[^\"]", id);
+            }
+            snprintf(ff.so, sizeof ff.so, "%s/binaries/linux64/%s.so", ff.dir, id);
+            fmi2_api f;
+            if (load2(ff.so, &f) == 0) {
+                log_sink sink = {0};
+                fmi2CallbackFunctions cb;
+                fmi2Component c = instantiate2(&f, &ff, fmi2CoSimulation, &sink, &cb);
+                rows cs = {0}, fixed = {0};
+                ATD_CHECK(c != NULL && run_cs2(&f, c, s, m, np, 10, &cs) == 0);
+                atd_scenario *s2 = atd_scenario_load(ctx, path);
+                s2->solver.method = ATD_SOLVER_FIXED_STEP;
+                s2->solver.fixed.step_s = 1e-3;
+                ATD_CHECK_STATUS(atd_run_scenario(ctx, s2, on_row, &fixed, NULL), ATD_OK);
+                char worst[160] = "";
+                size_t common = 0;
+                double d = largest_difference(&fixed, &cs, m->output_vars, skip, &common, worst,
+                                              sizeof worst);
+                printf("%s: co-simulation with the fixed step, steps of 10 output intervals: "
+                       "largest difference %.3g to the fixed-step run (%s)\n", tag, d, worst);
+                ATD_CHECK(d <= 1e-9 && common > 10);
+                rows_free(&cs);
+                rows_free(&fixed);
                 atd_scenario_destroy(s2);
                 f.FreeInstance(c);
                 dlclose(f.lib);
