@@ -53,8 +53,10 @@ static void fmu_usage(FILE *f)
 typedef struct export_spec {
     int fmi;     /* 2 or 3 */
     int me, cs;  /* the interfaces */
+#ifdef ATD_HAVE_LIBZIP
     char id[128]; /* modelIdentifier */
     char token[40];
+#endif
 } export_spec;
 
 #ifdef ATD_HAVE_LIBZIP

@@ -197,6 +197,12 @@ fmi2Status fmi2Reset(fmi2Component c)
 
 #define GET_SET_CHUNK 256
 
+/* The values of the next chunk: at most GET_SET_CHUNK of the left ones. */
+static size_t chunk(size_t left)
+{
+    return left < GET_SET_CHUNK ? left : GET_SET_CHUNK;
+}
+
 static fmi2Status get_values(fmi2_instance *in, char kind, const fmi2ValueReference vr[],
                              size_t nvr, double *out, fmi2Real *r, fmi2Integer *i, fmi2Boolean *b)
 {
@@ -204,7 +210,7 @@ static fmi2Status get_values(fmi2_instance *in, char kind, const fmi2ValueRefere
         return (fmi2Status)atd_fmu_get(in->fmu, kind, NULL, nvr, out);
     }
     for (size_t at = 0; at < nvr; at += GET_SET_CHUNK) {
-        size_t n = nvr - at < GET_SET_CHUNK ? nvr - at : GET_SET_CHUNK;
+        size_t n = chunk(nvr - at);
         fmi2Status s = (fmi2Status)atd_fmu_get(in->fmu, kind, vr + at, n, out);
         if (s > fmi2Warning) {
             return s;
@@ -276,7 +282,7 @@ static fmi2Status set_values(fmi2_instance *in, char kind, const fmi2ValueRefere
         return (fmi2Status)atd_fmu_set(in->fmu, kind, NULL, nvr, NULL);
     }
     for (size_t at = 0; at < nvr; at += GET_SET_CHUNK) {
-        size_t n = nvr - at < GET_SET_CHUNK ? nvr - at : GET_SET_CHUNK;
+        size_t n = chunk(nvr - at);
         for (size_t k = 0; k < n; k++) {
             v[k] = r != NULL ? r[at + k] : i != NULL ? (double)i[at + k] : (b[at + k] ? 1.0 : 0.0);
         }
