@@ -804,8 +804,11 @@ static atd_fmu_status set_input(atd_fmu *f, size_t k, double value)
                     info->discrete ? " and " : ", ", info->max, info->discrete ? "" : "]",
                     var->unit);
     }
-    if (info->discrete && (!f->conn[k] || f->u[k] != value)) {
-        f->fx_restart = 1; /* its change acts through the initial update of a new segment */
+    if (!f->conn[k] || (info->discrete && f->u[k] != value)) {
+        /* A discrete input's change acts through the initial update of a new segment; an
+         * input connected for the first time changes where the inputs and their time events
+         * come from. */
+        f->fx_restart = 1;
     }
     f->u[k] = value;
     f->conn[k] = 1;
