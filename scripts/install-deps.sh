@@ -22,11 +22,12 @@ python3-venv libzip-dev"
 # scenarios under memcheck; clang with its runtimes (libFuzzer, sanitizers) builds the
 # fuzzers of scripts/fuzz.sh; clang-tidy and cppcheck are scripts/static-analysis.sh; libxml2,
 # minizip and zlib build fmusim, the independent FMU importer of tests/regression/fmu.sh,
-# which lists the archives with unzip.
+# which lists the archives with unzip; matplotlib draws the Python example's figure (its test
+# checks the PNG when matplotlib is there).
 for group in "$@"; do
     case "$group" in
         test) packages="$packages chromium valgrind clang libclang-rt-14-dev clang-tidy cppcheck
-                  libxml2-dev libminizip-dev zlib1g-dev unzip" ;;
+                  python3-matplotlib libxml2-dev libminizip-dev zlib1g-dev unzip" ;;
         *) echo "install-deps.sh: unknown group '$group' (known: test)" >&2; exit 2 ;;
     esac
 done
