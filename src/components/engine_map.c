@@ -325,8 +325,8 @@ int atd_engine_map_from_engine(atd_ctx *ctx, const atd_engine *eng, double speed
         m->fl_motoring_Nm[i] = mot;
         m->throttle.row_start[i] = kt;
         m->fuel.row_start[i] = kf;
-        double t_fired[N_EXPORT_THROTTLE];
-        double f_fired[N_EXPORT_THROTTLE];
+        double t_fired[N_EXPORT_THROTTLE] = {0.0};
+        double f_fired[N_EXPORT_THROTTLE] = {0.0};
         for (size_t j = 0; j < N_EXPORT_THROTTLE; j++) {
             rc = atd_engine_steady_at_speed(ctx, eng, export_throttle_deg[j], w, 0, 0.0, x, &o);
             if (rc != ATD_OK) {
