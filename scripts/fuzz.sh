@@ -51,15 +51,18 @@ grep -oh '`[a-z_][a-z_0-9]*`' docs/file-formats.md | tr -d '`' | sort -u | sed '
 printf '%s\n' '"@include"' '" = "' '";"' '"{"' '"}"' '"["' '"]"' '"("' '")"' '"1e999"' \
     '"99999999999"' '"0x7fffffffL"' '"true"' '"false"' '"\""' >> "$dict"
 
-total=0
-for h in fuzz_scenario fuzz_params fuzz_cycle fuzz_cli fuzz_fmi; do
+# fuzz_one HARNESS: the recorded inputs, then SECONDS of fuzzing; the result line (or the
+# failure, with the log's tail) into $dir/HARNESS.result, the status into $dir/HARNESS.status.
+fuzz_one() {
+    h=$1
     bin="$dir/fuzz/$h"
     if [ -d "tests/fuzz/$h" ] && [ -n "$(ls "tests/fuzz/$h")" ]; then
-        "$bin" -close_fd_mask=3 "tests/fuzz/$h"/* > "$dir/$h-regressions.log" 2>&1 || {
-            cat "$dir/$h-regressions.log" >&2
-            echo "fuzz: $h fails on a recorded input of tests/fuzz/$h" >&2
-            exit 1
-        }
+        if ! "$bin" -close_fd_mask=3 "tests/fuzz/$h"/* > "$dir/$h-regressions.log" 2>&1; then
+            { cat "$dir/$h-regressions.log"
+              echo "fuzz: $h fails on a recorded input of tests/fuzz/$h"; } > "$dir/$h.result"
+            echo 1 > "$dir/$h.status"
+            return
+        fi
     fi
     corpus="$dir/corpus/$h"
     mkdir -p "$corpus"
@@ -68,16 +71,47 @@ for h in fuzz_scenario fuzz_params fuzz_cycle fuzz_cli fuzz_fmi; do
         extra="-dict=$dict"
     fi
     # shellcheck disable=SC2086
-    "$bin" "$corpus" "$dir/seeds/$h" -max_total_time="$seconds" -timeout=10 \
+    if ! "$bin" "$corpus" "$dir/seeds/$h" -max_total_time="$seconds" -timeout=10 \
         -rss_limit_mb=2048 -close_fd_mask=3 -print_final_stats=1 \
-        -artifact_prefix="$dir/artifacts/$h-" $extra > "$dir/$h.log" 2>&1 || {
-        tail -n 60 "$dir/$h.log" >&2
-        echo "fuzz: $h found a problem; input in $dir/artifacts/" >&2
-        exit 1
-    }
+        -artifact_prefix="$dir/artifacts/$h-" $extra > "$dir/$h.log" 2>&1; then
+        { tail -n 60 "$dir/$h.log"
+          echo "fuzz: $h found a problem; input in $dir/artifacts/"; } > "$dir/$h.result"
+        echo 1 > "$dir/$h.status"
+        return
+    fi
     runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$dir/$h.log")
     units=$(ls "$corpus" | wc -l)
-    echo "fuzz: $h: $runs executions in $seconds s, corpus $units inputs, no finding"
-    total=$((total + runs))
+    echo "fuzz: $h: $runs executions in $seconds s, corpus $units inputs, no finding" \
+        > "$dir/$h.result"
+    echo "$runs" > "$dir/$h.runs"
+    echo 0 > "$dir/$h.status"
+}
+
+# The harnesses side by side, as many at a time as there are processors (each is one
+# process); the results in the order of the list.
+harnesses="fuzz_scenario fuzz_params fuzz_cycle fuzz_cli fuzz_fmi"
+jobs=$(nproc)
+running=0
+for h in $harnesses; do
+    rm -f "$dir/$h.status" "$dir/$h.result" "$dir/$h.runs"
+    fuzz_one "$h" &
+    running=$((running + 1))
+    if [ "$running" -ge "$jobs" ]; then
+        wait
+        running=0
+    fi
 done
+wait
+total=0
+failed=0
+for h in $harnesses; do
+    if [ "$(cat "$dir/$h.status" 2>/dev/null)" = 0 ]; then
+        cat "$dir/$h.result"
+        total=$((total + $(cat "$dir/$h.runs")))
+    else
+        cat "$dir/$h.result" >&2 2>/dev/null || echo "fuzz: $h did not finish" >&2
+        failed=1
+    fi
+done
+[ "$failed" -eq 0 ] || exit 1
 echo "fuzz: $total executions in all"
