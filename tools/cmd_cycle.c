@@ -444,19 +444,29 @@ static atd_scenario *build_scenario(atd_ctx *ctx, const cycle_args *a, const atd
 
 /* ---- the backward mode ------------------------------------------------------------------ */
 
-/* The backward mode's energies as named values (atd_backward_energy). */
-static void bw_energy_values(const atd_backward_energy *e, summary_value *v)
+/* The backward mode's energies as named values (atd_backward_energy); the accessories and
+ * the oil pump only when they are not zero (as the forward audit's terms). Returns the
+ * count, at most N_BW_ENERGY. */
+#define N_BW_ENERGY 13
+static size_t bw_energy_values(const atd_backward_energy *e, summary_value *v)
 {
     const summary_value vals[] = {
         {"wheel_J", e->wheel_J},         {"kinetic_J", e->kinetic_J},
         {"rolling_J", e->rolling_J},     {"aero_J", e->aero_J},
         {"potential_J", e->potential_J}, {"engine_J", e->engine_J},
         {"gearbox_loss_J", e->gearbox_J}, {"converter_loss_J", e->converter_J},
-        {"brake_J", e->brake_J},         {"shaft_kinetic_J", e->shaft_kinetic_J},
-        {"residual_J", e->residual_J}};
+        {"brake_J", e->brake_J},         {"shaft_kinetic_J", e->shaft_kinetic_J}};
+    size_t n = sizeof vals / sizeof vals[0];
     memcpy(v, vals, sizeof vals);
+    if (e->accessory_J != 0.0) {
+        v[n++] = (summary_value){"accessory_work_J", e->accessory_J};
+    }
+    if (e->oil_pump_J != 0.0) {
+        v[n++] = (summary_value){"oil_pump_loss_J", e->oil_pump_J};
+    }
+    v[n++] = (summary_value){"residual_J", e->residual_J};
+    return n;
 }
-#define N_BW_ENERGY 11
 
 static cycle_summary bw_summary(const atd_cycle *cy, const atd_backward_result *r)
 {
@@ -477,8 +487,7 @@ static void bw_write_json(FILE *f, const atd_cycle *cy, const atd_backward_resul
     const summary_value extra[] = {{"time_full_load_s", r->time_full_load_s}};
     summary_json_open(f, &s, head, 1, extra, 1);
     summary_value e[N_BW_ENERGY];
-    bw_energy_values(&r->energy, e);
-    summary_json_group(f, "energy_J", e, N_BW_ENERGY, 0);
+    summary_json_group(f, "energy_J", e, bw_energy_values(&r->energy, e), 0);
     fprintf(f, "  \"steps\": %zu,\n  \"wall_s\": %.6g\n}\n", r->steps, wall_s);
 }
 
@@ -488,8 +497,7 @@ static void bw_write_summary_csv(FILE *f, const atd_cycle *cy, const atd_backwar
     cycle_summary s = bw_summary(cy, r);
     summary_value extra[1 + N_BW_ENERGY];
     extra[0] = (summary_value){"time_full_load_s", r->time_full_load_s};
-    bw_energy_values(&r->energy, extra + 1);
-    summary_csv(f, &s, extra, 1 + N_BW_ENERGY);
+    summary_csv(f, &s, extra, 1 + bw_energy_values(&r->energy, extra + 1));
 }
 
 static int bw_row(void *user, const atd_backward_row *w)

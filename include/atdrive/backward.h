@@ -73,8 +73,11 @@ typedef struct atd_backward_energy {
     double brake_J;           /**< service brake: what the driveline cannot absorb */
     double shaft_kinetic_J;   /**< work into the crank, pump and turbine inertias (their
                                    accelerations as difference quotients of the steps) */
-    double residual_J;        /**< engine - (wheel + gearbox + converter + brake + shafts):
+    double residual_J;        /**< engine - (wheel + gearbox + converter + brake + shafts +
+                                   accessories + oil pump):
                                    the work the engine could not give beyond full load */
+    double accessory_J;       /**< the accessories on the crank (engine.accessory_*) */
+    double oil_pump_J;        /**< the transmission's oil pump (gearbox.oil_pump_*) */
 } atd_backward_energy;
 
 /** The results of a backward run. The spans' trace-following measures are zero: the

@@ -127,6 +127,15 @@ static int engine_tables(atd_ctx *ctx, atd_backward_map *m, const atd_engine *en
     return ATD_OK;
 }
 
+/* The crank's load beside the converter's pump at w (rad/s), as in the forward model: the
+ * accessories (atd_engine_accessory_torque) and the transmission's oil pump on the pump side
+ * (atd_gearbox_oil_pump_torque); zero by default. */
+static double losses_Nm(const atd_scenario *s, double w)
+{
+    return atd_engine_accessory_torque(&s->engine, w) +
+           atd_gearbox_oil_pump_torque(&s->gearbox, w);
+}
+
 atd_backward_map *atd_backward_map_create(atd_ctx *ctx, const atd_scenario *s)
 {
     if (s == NULL || s->kind != ATD_SCENARIO_DRIVELINE) {
@@ -164,7 +173,9 @@ atd_backward_map *atd_backward_map_create(atd_ctx *ctx, const atd_scenario *s)
     atd_engine_modes md;
     double idle = s->engine.idle_speed_rad_s;
     if (rc == ATD_OK) {
-        rc = atd_engine_idle_steady(ctx, &eng, m->stall_cp * idle * idle, x, &md);
+        /* Held at idle in gear: the converter at stall, the accessories and the oil pump. */
+        rc = atd_engine_idle_steady(ctx, &eng, m->stall_cp * idle * idle + losses_Nm(s, idle), x,
+                                    &md);
     }
     double valve_open = rc == ATD_OK ? x[ATD_ENG_X_ISC_INTEGRATOR] : 0.0;
     if (rc == ATD_OK) {
@@ -432,7 +443,11 @@ static void step(const atd_backward_map *m, const atd_scenario *s, bw_state *st,
     }
     double dwp = isfinite(st->t_prev) ? (w_p - st->w_p_prev) / (tm - st->t_prev) : 0.0;
     double j_e = ep->crank_inertia_kg_m2 + s->converter.pump_inertia_kg_m2;
-    double t_e = t_p + j_e * dwp;
+    double t_acc = atd_engine_accessory_torque(ep, w_p);
+    double t_oil = atd_gearbox_oil_pump_torque(gb, w_p);
+    double t_e = t_p + j_e * dwp + (t_acc + t_oil);
+    en->accessory_J += t_acc * w_p * h;
+    en->oil_pump_J += t_oil * w_p * h;
     en->shaft_kinetic_J += (j_e * dwp * w_p + j_t * G * acc / r * w_t) * h;
     en->gearbox_J += fabs(t_gb * w_t - wheel_Nm * w_w) * h;
     double lo, hi, mot;
@@ -534,7 +549,7 @@ int atd_backward_run(atd_ctx *ctx, const atd_backward_map *m, const atd_cycle *c
     }
     atd_backward_energy *e = &out->energy;
     e->residual_J = e->engine_J - (e->wheel_J + e->gearbox_J + e->converter_J + e->brake_J +
-                                   e->shaft_kinetic_J);
+                                   e->shaft_kinetic_J + e->accessory_J + e->oil_pump_J);
     for (size_t k = 0; k < out->n_spans; k++) {
         span_finish(&out->span[k], out->fuel_density_kg_L);
     }

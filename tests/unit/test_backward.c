@@ -4,8 +4,8 @@
  * is the sum of its rows; a run repeated is identical; the converter's steady torques scale with
  * the pump speed squared (what its table rests on); and on every shipped (hot) cycle its
  * fuel agrees with the forward run's within the stated tolerance, the difference lying
- * between zero and the forward driver's cycle-energy deficit (its energy rating); and the
- * coasting selector built on its wheel torque. */
+ * between zero and the forward driver's cycle-energy deficit (its energy rating), with the
+ * losses of a real car too; and the coasting selector built on its wheel torque. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -215,6 +215,77 @@ static void test_grade_and_errors(atd_ctx *ctx)
     atd_cycle_destroy(c);
 }
 
+typedef struct loss_rows {
+    const atd_scenario *s;
+    double accessory_J, oil_pump_J;
+} loss_rows;
+
+/* The losses of each step from its engine speed, recomputed from the rows. */
+static int add_losses(void *user, const atd_backward_row *w)
+{
+    loss_rows *l = user;
+    double h = w->t1_s - w->t0_s, wp = w->engine_speed_rad_s;
+    l->accessory_J += atd_engine_accessory_torque(&l->s->engine, wp) * wp * h;
+    l->oil_pump_J += atd_gearbox_oil_pump_torque(&l->s->gearbox, wp) * wp * h;
+    return 0;
+}
+
+/* The losses a real car has (params/real_car_losses.cfg: accessories and the oil pump) in
+ * the backward mode as in the forward run: the fuel they cost agrees between the modes within
+ * a tenth of the cost (UDDS: +10.7 % forward, +10.7 % backward), the two modes' fuel within
+ * the tolerance, the energies are the rows' own and the balance still closes. */
+static void test_losses(atd_ctx *ctx, const char *file)
+{
+    atd_cycle *c = atd_cycle_load(ctx, file);
+    atd_scenario *s = c != NULL ? scenario(ctx, c) : NULL;
+    atd_scenario *l = c != NULL ? scenario(ctx, c) : NULL;
+    ATD_CHECK(s != NULL && l != NULL);
+    atd_backward_result *b = calloc(2, sizeof *b);
+    atd_cycle_result *f = calloc(2, sizeof *f);
+    atd_backward_map *ms = NULL, *ml = NULL;
+    if (s == NULL || l == NULL || b == NULL || f == NULL) {
+        goto done;
+    }
+    ATD_CHECK_STATUS(atd_params_load_all(ctx, ATD_SOURCE_DIR "/params/real_car_losses.cfg", l),
+                     ATD_OK);
+    ATD_CHECK_STATUS(atd_scenario_validate(ctx, l), ATD_OK);
+    ATD_CHECK(l->engine.accessory_electrical_power_W > 0.0 && l->gearbox.oil_pump_torque_Nm > 0.0);
+    ms = atd_backward_map_create(ctx, s);
+    ml = atd_backward_map_create(ctx, l);
+    ATD_CHECK(ms != NULL && ml != NULL);
+    if (ms == NULL || ml == NULL) {
+        goto done;
+    }
+    loss_rows lr = {l, 0.0, 0.0};
+    ATD_CHECK_STATUS(atd_backward_run(ctx, ms, c, s, 0.0, NULL, NULL, &b[0]), ATD_OK);
+    ATD_CHECK_STATUS(atd_backward_run(ctx, ml, c, l, 0.0, add_losses, &lr, &b[1]), ATD_OK);
+    ATD_CHECK(b[0].energy.accessory_J == 0.0 && b[0].energy.oil_pump_J == 0.0);
+    ATD_CHECK(b[1].energy.accessory_J > 1e5 && b[1].energy.oil_pump_J > 1e5);
+    ATD_CHECK_CLOSE(b[1].energy.accessory_J, lr.accessory_J, 1e-12, 0.0);
+    ATD_CHECK_CLOSE(b[1].energy.oil_pump_J, lr.oil_pump_J, 1e-12, 0.0);
+    if (b[1].time_full_load_s == 0.0) {
+        ATD_CHECK_CLOSE(b[1].energy.residual_J, 0.0, 0.0, 1e-9 * b[1].energy.engine_J);
+    }
+    ATD_CHECK_STATUS(atd_cycle_run(ctx, c, s, NULL, NULL, &f[0]), ATD_OK);
+    ATD_CHECK_STATUS(atd_cycle_run(ctx, c, l, NULL, NULL, &f[1]), ATD_OK);
+    double fwd = f[1].span[0].fuel_kg / f[0].span[0].fuel_kg - 1.0;
+    double bwd = b[1].span[0].fuel_kg / b[0].span[0].fuel_kg - 1.0;
+    printf("%-8s with the losses: forward %+.2f %%, backward %+.2f %% fuel; backward against "
+           "forward %+.2f %%\n", c->name, 100.0 * fwd, 100.0 * bwd,
+           100.0 * (b[1].span[0].fuel_kg / f[1].span[0].fuel_kg - 1.0));
+    ATD_CHECK(fwd > 0.02 && bwd > 0.02);
+    ATD_CHECK_CLOSE(bwd, fwd, 0.1, 0.0);
+    ATD_CHECK(fabs(b[1].span[0].fuel_kg / f[1].span[0].fuel_kg - 1.0) <= FUEL_TOLERANCE);
+done:
+    free(b);
+    free(f);
+    atd_backward_map_destroy(ms);
+    atd_backward_map_destroy(ml);
+    atd_scenario_destroy(s);
+    atd_scenario_destroy(l);
+    atd_cycle_destroy(c);
+}
+
 /* Coasting in neutral (atd_cycle_coast_selector): N exactly over the intervals in which the
  * trace needs a negative wheel torque from the minimum speed on: a deceleration of 0.05 m/s²
  * at 20 m/s is slower than the rolling resistance alone (0.118 m/s²) and stays in D; one of
@@ -303,6 +374,8 @@ int main(void)
     }
     test_grade_and_errors(ctx);
     test_coast_selector(ctx);
+    test_losses(ctx, CYCLES "udds.csv");
+    test_losses(ctx, CYCLES "hwfet.csv");
     atd_ctx_destroy(ctx);
     ATD_TEST_END();
 }
