@@ -46,11 +46,21 @@ ATD_API const atd_model *atd_assembly_model(const atd_assembly *a);
  * lengths cannot be changed here). The index of a name is the same for every assembly of a
  * scenario kind with the same array lengths: it can serve as an FMU value reference.
  *
- * Parameters are set before initialize, as FMI fixes them at the end of initialization: a
- * call after the model's initialize is refused (ATD_ERR_INVALID); create a new assembly to
- * run with other values. A set is checked against the table's range, then the assembly is
+ * Parameters are set before initialize, as FMI fixes them at the end of initialization. A
+ * few are tunable (info.tunable): they can also be set after initialize, between two calls
+ * of the model at an instant the host treats as a discontinuity (an FMU's event mode or
+ * communication point): the ECU's thresholds and gains, the shift and lock-up schedule, the
+ * lock-up capacity and its ramp, the driver's gains, the vehicle's mass and road load, the
+ * loss coefficients. What defines the states or relates them (inertias, geometry, gear
+ * ratios, the tyre radius, the start options, the number of states) is fixed; the list and
+ * its reasons are in docs/fmu.md. A set of any other parameter after initialize is refused
+ * (ATD_ERR_INVALID). A set is checked against the table's range, then the assembly is
  * rebuilt with every check atd_assembly_create makes (component validation, cross-field
- * rules); on any failure nothing changes. Host inputs already set are kept. */
+ * rules); on any failure nothing changes. Host inputs already set are kept, and after
+ * initialize so is the discrete state (the modes, the event memory): the continuous state x
+ * stays valid, and the host restarts its integrator there and makes an event update with no
+ * roots (model.h: as at the start) before it integrates on, as the model's equations
+ * changed. */
 
 /** Description of one parameter of an assembly. */
 typedef struct atd_param_info {
@@ -61,6 +71,7 @@ typedef struct atd_param_info {
     double min, max;         /**< allowed range in unit */
     int min_open, max_open;  /**< 1: the bound itself is not allowed */
     double scale;            /**< unit -> SI factor of the value */
+    int tunable;             /**< 1: can be set after initialize (see above) */
 } atd_param_info;
 
 /** Number of parameters of the assembly. */
@@ -81,6 +92,30 @@ ATD_API int atd_assembly_set_param(atd_assembly *a, const char *name, double val
  *  as the gear ratios, which must stay descending, change in one step). */
 ATD_API int atd_assembly_set_params(atd_assembly *a, size_t n, const char *const *names,
                                     const double *values);
+/* ---- the discrete state ------------------------------------------------------------------
+ *
+ * What an assembly keeps between two calls of its model besides its parameters: the host
+ * state (inputs set, initialized), the modes (gear, selector, lock-up clutch, stator, flow
+ * direction, fuel cut, rev limiter, idle control, power direction, vehicle held), the event
+ * memory (when the lock-up was commanded and the gear entered, the last event instant, the
+ * energy lost at events). With the continuous state x and the time it is the whole state of
+ * a run: restored into an assembly of the same scenario, the run goes on from it as from the
+ * instant it was saved, bit for bit (the host's integrator starts there). A flat block:
+ * a versioned header (the format, the kind, the number of states, a tag of the atdrive build
+ * whose struct layouts it holds, a checksum) and the state, atd_assembly_state_size bytes,
+ * the same for every state of an assembly. It holds no pointers: it can be written to a file
+ * and read back by the same build in another process. */
+
+/** Size in bytes of the assembly's state block. */
+ATD_API size_t atd_assembly_state_size(const atd_assembly *a);
+/** Saves the state into buf (len >= atd_assembly_state_size; ATD_ERR_RANGE otherwise). */
+ATD_API int atd_assembly_state_save(const atd_assembly *a, void *buf, size_t len);
+/** Restores a state saved from an assembly of the same scenario (its tunable parameters may
+ *  differ: what depends on them is derived again). A block that is not a state, of another
+ *  build, of another kind or number of states, corrupted (its checksum) or holding a mode out
+ *  of its range fails with ATD_ERR_INVALID and a message saying which; nothing changes then. */
+ATD_API int atd_assembly_state_restore(atd_assembly *a, const void *buf, size_t len);
+
 /** The same names and units on a scenario, before an assembly is built from it (a batch
  *  variant, atdrive/batch.h): a set is checked against the table's range; the component's
  *  own rules are checked when the assembly is created. A scenario also has its own scalar

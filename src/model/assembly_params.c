@@ -125,6 +125,85 @@ static int bad_index(const atd_assembly *a, const char *fn, size_t index)
                          atd_assembly_param_count(a) - 1);
 }
 
+/* The tunable parameters (atdrive/assembly.h): those whose change between two instants of a
+ * run leaves the state (x and the modes) valid and sizes nothing. They are what a
+ * calibration changes in service: the ECU's thresholds and gains, the shift and lock-up
+ * schedule, the lock-up clutch's friction, pressure and ramp, the driver's gains, the
+ * vehicle's payload and road load, the loss coefficients. Fixed, with the reason:
+ * - what relates the states: the gear ratios, final drive and reverse ratio (the gear's
+ *   constraint w_t = G w_w holds the speeds), the tyre radius (the wheel speed and the
+ *   vehicle speed), the converter's geometry and design constants (its flow equation);
+ * - the inertias (the pump's, turbine's, stator's, fluid's, crank's, wheel's): hardware, and
+ *   the kinetic energy of the audit is defined with them;
+ * - what sizes the state or decides which states exist: the oil-pump line pressure, the
+ *   converter's fluid data, the cylinders (the engine's maps), the lock-up's faces, radius
+ *   and piston (hardware);
+ * - the engine's air-path and combustion constants and the ambient (their states, the
+ *   manifold pressure and fuel film, start from them);
+ * - the scenario's own keys (start options, solver settings), which are not parameters.
+ * An array entry covers all its elements. The vehicle's mass is the exception among the
+ * inertias: a payload that changes; the kinetic energy of the audit then jumps by
+ * (m' - m) v^2 / 2, which energy_residual_J shows (docs/fmu.md). */
+static const char *const tunable_params[] = {
+    "converter.shock_loss_coeff",
+    "converter.friction_loss_coeff",
+    "lockup.friction_coeff",
+    "lockup.apply_pressure_bar",
+    "lockup.ramp_time_s",
+    "lockup.static_factor",
+    "lockup.engage_delay_s",
+    "engine.efficiency_scale",
+    "engine.fmep_f0_bar",
+    "engine.fmep_f1_bar_per_krpm",
+    "engine.fmep_f2_bar_per_krpm2",
+    "engine.idle_speed_rpm",
+    "engine.isc_kp_per_rpm",
+    "engine.isc_ki_per_rpm_s",
+    "engine.isc_antiwindup_time_s",
+    "engine.dashpot_valve",
+    "engine.closed_throttle_deg",
+    "engine.closed_throttle_hysteresis_deg",
+    "engine.fuel_cut_on_rpm",
+    "engine.fuel_cut_off_rpm",
+    "engine.rev_limit_rpm",
+    "engine.rev_resume_rpm",
+    "gearbox.efficiencies",
+    "gearbox.upshift_speeds_kmh",
+    "gearbox.downshift_speeds_kmh",
+    "gearbox.upshift_min_engine_speed_rpm",
+    "gearbox.min_time_in_gear_s",
+    "gearbox.lockup_min_gear",
+    "gearbox.kickdown_throttle_deg",
+    "gearbox.kickdown_max_engine_speed_rpm",
+    "gearbox.lockup_release_on_tipout",
+    "gearbox.lockup_tipout_throttle_deg",
+    "gearbox.lockup_tipin_throttle_deg",
+    "gearbox.limit_downshift_max_engine_speed_rpm",
+    "gearbox.reverse_efficiency",
+    "vehicle.mass_kg",
+    "vehicle.rolling_resistance_coeff",
+    "vehicle.drag_coeff",
+    "vehicle.frontal_area_m2",
+    "vehicle.air_density_kg_m3",
+    "driver.preview_s",
+    "driver.smoothing_s",
+    "driver.mass_factor",
+    "driver.antiwindup_time_s",
+    "driver.stop_speed_kmh",
+};
+
+static int ref_tunable(const param_ref *r)
+{
+    size_t gl = strlen(r->group);
+    for (size_t i = 0; i < sizeof tunable_params / sizeof tunable_params[0]; i++) {
+        const char *n = tunable_params[i];
+        if (strncmp(n, r->group, gl) == 0 && n[gl] == '.' && strcmp(n + gl + 1, r->desc->key) == 0) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
 int atd_assembly_param_info(const atd_assembly *a, size_t index, atd_param_info *info)
 {
     param_ref r;
@@ -142,6 +221,7 @@ int atd_assembly_param_info(const atd_assembly *a, size_t index, atd_param_info 
     info->min_open = d->min_open;
     info->max_open = d->max_open;
     info->scale = d->scale;
+    info->tunable = ref_tunable(&r);
     return ATD_OK;
 }
 
@@ -316,15 +396,16 @@ static int put_value(atd_ctx *ctx, const param_ref *r, double value, atd_scenari
 static int set_refs(atd_assembly *a, size_t n, const param_ref *refs, const double *values)
 {
     atd_ctx *ctx = a->model.ctx;
-    if (a->host->initialized) {
-        char name[96] = "";
-        if (n > 0) {
-            ref_name(&refs[0], name, sizeof name);
+    int running = a->host->initialized;
+    for (size_t i = 0; i < n && running; i++) {
+        if (!ref_tunable(&refs[i])) {
+            char name[96];
+            ref_name(&refs[i], name, sizeof name);
+            return atd_ctx_error(ctx, ATD_ERR_INVALID,
+                                 "cannot set %s: it is fixed once the model is initialized "
+                                 "(only the tunable parameters can change during a run); set "
+                                 "it before initialize, or create a new assembly", name);
         }
-        return atd_ctx_error(ctx, ATD_ERR_INVALID,
-                             "cannot set %s: the parameters are fixed once the model is "
-                             "initialized; set them before initialize, or create a new "
-                             "assembly", name[0] != '\0' ? name : "parameters");
     }
     atd_scenario *s = malloc(sizeof *s);
     if (s == NULL) {
@@ -348,6 +429,21 @@ static int set_refs(atd_assembly *a, size_t n, const param_ref *refs, const doub
     free(s);
     if (rc != ATD_OK) {
         return rc;
+    }
+    if (running) {
+        /* the discrete state carried into the new build (atd_assembly_state_save) */
+        size_t len = atd_assembly_state_size(a);
+        unsigned char *st = malloc(len);
+        rc = st == NULL ? atd_ctx_error(ctx, ATD_ERR_NOMEM, "out of memory")
+                        : atd_assembly_state_save(a, st, len);
+        if (rc == ATD_OK) {
+            rc = atd_assembly_state_restore(&next, st, len);
+        }
+        free(st);
+        if (rc != ATD_OK) {
+            next.destroy(next.impl);
+            return rc;
+        }
     }
     *next.host = *a->host;
     a->destroy(a->impl);

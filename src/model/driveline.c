@@ -16,6 +16,7 @@
  * Energy audit: E_engine = Delta KE + fluid + slip + gearbox + shift + road + brake + events. */
 #include <float.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -77,6 +78,65 @@ static int apply_gear(driveline *d)
     d->mech.active[ATD_CON_GEAR] = d->drive;
     set_gear_constants(d);
     return atd_mech_factor(&d->mech);
+}
+
+/* The discrete state: the host state, em .. flags, the mechanics' modes (from an atd_mech:
+ * its mass matrix is the object's own). */
+#define DL_DISCRETE_AT offsetof(driveline, em)
+#define DL_DISCRETE_LEN (offsetof(driveline, memo) - offsetof(driveline, em))
+const size_t atd_driveline_state_size = sizeof(atd_host_state) + DL_DISCRETE_LEN +
+                                        sizeof(atd_mech);
+
+int atd_driveline_state_save(const void *impl, unsigned char *buf)
+{
+    const driveline *d = impl;
+    memcpy(buf, &d->host, sizeof d->host);
+    buf += sizeof d->host;
+    memcpy(buf, (const unsigned char *)d + DL_DISCRETE_AT, DL_DISCRETE_LEN);
+    buf += DL_DISCRETE_LEN;
+    memcpy(buf, &d->mech, sizeof d->mech);
+    return 0;
+}
+
+int atd_driveline_state_restore(void *impl, const unsigned char *buf)
+{
+    driveline *d = impl;
+    atd_host_state host;
+    atd_mech m;
+    driveline *tmp = malloc(sizeof *tmp);
+    if (tmp == NULL) {
+        return atd_ctx_error(d->ctx, ATD_ERR_NOMEM, "out of memory");
+    }
+    memcpy(&host, buf, sizeof host);
+    buf += sizeof host;
+    memcpy((unsigned char *)tmp + DL_DISCRETE_AT, buf, DL_DISCRETE_LEN);
+    buf += DL_DISCRETE_LEN;
+    memcpy(&m, buf, sizeof m);
+    int n_gears = d->s.gearbox.n_gears;
+    int bad = atd_mech_modes_check(&m) != 0 || tmp->gear < 1 || tmp->gear > n_gears ||
+              tmp->max_gear < 0 || tmp->max_gear > n_gears || (tmp->drive != 0 && tmp->drive != 1) ||
+              (tmp->reverse != 0 && tmp->reverse != 1) ||
+              tmp->power_dir < -1 || tmp->power_dir > 1 || tmp->wheel_dir < -1 ||
+              tmp->wheel_dir > 1 || (int)tmp->em.isc < (int)ATD_ISC_FROZEN ||
+              (int)tmp->em.isc > (int)ATD_ISC_DASHPOT;
+    if (!bad) {
+        d->host = host;
+        memcpy((unsigned char *)d + DL_DISCRETE_AT, (const unsigned char *)tmp + DL_DISCRETE_AT,
+               DL_DISCRETE_LEN);
+    }
+    free(tmp);
+    if (bad) {
+        return atd_ctx_error(d->ctx, ATD_ERR_INVALID, "driveline state: a mode out of its range");
+    }
+    d->flags.change = NULL; /* a pointer of the process that saved it */
+    atd_mech_copy_modes(&d->mech, &m);
+    dl_memo_clear(d);
+    /* the gear's efficiencies from the values now set (a tunable parameter) */
+    if (apply_gear(d) != 0) {
+        return atd_ctx_error(d->ctx, ATD_ERR_MODEL,
+                             "driveline state: the mechanics of its modes are singular");
+    }
+    return 0;
 }
 
 static double capacity(const driveline *d, double t)

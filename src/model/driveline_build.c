@@ -170,6 +170,9 @@ int atd_driveline_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a)
     }
     a->impl = d;
     a->destroy = dl_destroy;
+    a->state_size = atd_driveline_state_size;
+    a->state_save = atd_driveline_state_save;
+    a->state_restore = atd_driveline_state_restore;
     a->host = &d->host;
     a->scenario = &d->s;
     static const char *const own_names[DL_NG - DG_POWER_FLOW] = {

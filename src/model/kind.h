@@ -22,11 +22,27 @@ struct atd_assembly {
     atd_scenario_kind kind;
     void *impl;                             /* the kind's own object */
     void (*destroy)(void *impl);
+    /* The discrete state of the kind's object (everything it keeps between two calls but
+     * its parameters and what it derives from them: the host state, the modes, the event
+     * memory) as state_size bytes. Saved into buf; or restored from buf into an object of
+     * the same kind and structure (built from the same scenario, the tunable parameters
+     * aside), which then re-derives what depends on the parameters (the gear's efficiencies)
+     * and refactors its mechanics: 0, or -1 with a message on ctx (a mode out of its range,
+     * a singular system). */
+    size_t state_size;
+    int (*state_save)(const void *impl, unsigned char *buf);
+    int (*state_restore)(void *impl, const unsigned char *buf);
     atd_host_state *host;                   /* in impl */
     const atd_scenario *scenario;           /* the kind's copy of the scenario, in impl */
 };
 
 /* Build functions of the assembly kinds: fill a (model, impl, destroy, host, scenario). */
+/* The kinds' discrete state (atd_assembly.state_*). */
+extern const size_t atd_rig_state_size, atd_driveline_state_size;
+int atd_rig_state_save(const void *impl, unsigned char *buf);
+int atd_rig_state_restore(void *impl, const unsigned char *buf);
+int atd_driveline_state_save(const void *impl, unsigned char *buf);
+int atd_driveline_state_restore(void *impl, const unsigned char *buf);
 int atd_rig_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a);
 int atd_driveline_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a);
 const atd_var *atd_rig_outputs(size_t *ny);

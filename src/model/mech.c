@@ -259,6 +259,36 @@ static int gear_row(const atd_mech *m)
     return -1;
 }
 
+void atd_mech_copy_modes(atd_mech *to, const atd_mech *from)
+{
+    memcpy(to->active, from->active, sizeof to->active);
+    to->flow = from->flow;
+    to->lock = from->lock;
+    to->lock_dir = from->lock_dir;
+    to->stator_unresolved = from->stator_unresolved;
+    to->slip_unresolved = from->slip_unresolved;
+    to->gear_ratio = from->gear_ratio;
+    to->gear_eff = from->gear_eff;
+    to->gear_eff_drive = from->gear_eff_drive;
+}
+
+int atd_mech_modes_check(const atd_mech *m)
+{
+    for (int k = 0; k < ATD_CON_COUNT; k++) {
+        if (m->active[k] != 0 && m->active[k] != 1) {
+            return -1;
+        }
+    }
+    int flags_ok = (m->stator_unresolved == 0 || m->stator_unresolved == 1) &&
+                   (m->slip_unresolved == 0 || m->slip_unresolved == 1);
+    int enums_ok = (int)m->flow >= (int)ATD_FLOW_REVERSE && (int)m->flow <= (int)ATD_FLOW_FORWARD &&
+                   (int)m->lock >= (int)ATD_LOCK_OPEN && (int)m->lock <= (int)ATD_LOCK_LOCKED &&
+                   m->lock_dir >= -1 && m->lock_dir <= 1;
+    int gear_ok = isfinite(m->gear_ratio) && isfinite(m->gear_eff) && m->gear_eff > 0.0 &&
+                  isfinite(m->gear_eff_drive) && m->gear_eff_drive > 0.0;
+    return flags_ok && enums_ok && gear_ok ? 0 : -1;
+}
+
 int atd_mech_factor(atd_mech *m)
 {
     if (m->minv_failed || factor_modes(m) != 0) {

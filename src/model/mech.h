@@ -85,6 +85,14 @@ typedef struct atd_mech {
     double gear_drive_row[ATD_V_MAX];
 } atd_mech;
 
+/* Copies the modes of from (the active constraints, flow direction, lock-up mode and its
+ * slip direction, the refused-return marks, the gear's ratio and efficiencies) into to, which
+ * keeps its own mass matrix; call atd_mech_factor afterwards. For an assembly rebuilt with
+ * other parameter values in the middle of a run (atd_assembly_set_param). */
+void atd_mech_copy_modes(atd_mech *to, const atd_mech *from);
+/* 0 when the modes of m are in their ranges (flags 0 or 1, the enumerations' values, a
+ * finite positive gear efficiency), else -1: for a saved state read back. */
+int atd_mech_modes_check(const atd_mech *m);
 /* Sets up M from the converter, an extra inertia on the pump shaft and (n == 5) the wheel
  * inertia (vehicle mass reflected). All modes cleared; call atd_mech_factor afterwards. */
 void atd_mech_init(atd_mech *m, const atd_converter *tc, double extra_pump_inertia_kg_m2, int n,

@@ -21,6 +21,7 @@
  * are the table's torques; with a lag these are two more states after RIG_NX, the lagged pump
  * and turbine torques. */
 #include <math.h>
+#include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -637,6 +638,63 @@ const atd_var *atd_rig_outputs(size_t *ny)
     return rig_outputs;
 }
 
+/* The discrete state: the host state, turbine_dir .. flags, the lagged torques, the
+ * mechanics' modes (from an atd_mech: its mass matrix is the object's own). */
+#define RIG_DISCRETE_AT offsetof(rig, turbine_dir)
+#define RIG_DISCRETE_LEN (offsetof(rig, indicator_names) - offsetof(rig, turbine_dir))
+const size_t atd_rig_state_size = sizeof(atd_host_state) + RIG_DISCRETE_LEN +
+                                  4 * sizeof(double) + sizeof(atd_mech);
+
+int atd_rig_state_save(const void *impl, unsigned char *buf)
+{
+    const rig *r = impl;
+    memcpy(buf, &r->host, sizeof r->host);
+    buf += sizeof r->host;
+    memcpy(buf, (const unsigned char *)r + RIG_DISCRETE_AT, RIG_DISCRETE_LEN);
+    buf += RIG_DISCRETE_LEN;
+    memcpy(buf, r->lag_Nm, sizeof r->lag_Nm);
+    buf += sizeof r->lag_Nm;
+    memcpy(buf, r->dlag_Nm_s, sizeof r->dlag_Nm_s);
+    buf += sizeof r->dlag_Nm_s;
+    memcpy(buf, &r->mech, sizeof r->mech);
+    return 0;
+}
+
+int atd_rig_state_restore(void *impl, const unsigned char *buf)
+{
+    rig *r = impl;
+    atd_host_state host;
+    rig tmp;
+    atd_mech m;
+    memcpy(&host, buf, sizeof host);
+    buf += sizeof host;
+    memcpy((unsigned char *)&tmp + RIG_DISCRETE_AT, buf, RIG_DISCRETE_LEN);
+    buf += RIG_DISCRETE_LEN;
+    double lag[2], dlag[2];
+    memcpy(lag, buf, sizeof lag);
+    buf += sizeof lag;
+    memcpy(dlag, buf, sizeof dlag);
+    buf += sizeof dlag;
+    memcpy(&m, buf, sizeof m);
+    if (atd_mech_modes_check(&m) != 0 || tmp.turbine_dir < -1 || tmp.turbine_dir > 1) {
+        return atd_ctx_error(r->ctx, ATD_ERR_INVALID, "rig state: a mode out of its range");
+    }
+    r->host = host;
+    memcpy((unsigned char *)r + RIG_DISCRETE_AT, (const unsigned char *)&tmp + RIG_DISCRETE_AT,
+           RIG_DISCRETE_LEN);
+    r->flags.change = NULL; /* a pointer of the process that saved it */
+    memcpy(r->lag_Nm, lag, sizeof lag);
+    memcpy(r->dlag_Nm_s, dlag, sizeof dlag);
+    atd_mech_copy_modes(&r->mech, &m);
+    r->memo_valid = 0;
+    r->in_update = 0;
+    if (atd_mech_factor(&r->mech) != 0) {
+        return atd_ctx_error(r->ctx, ATD_ERR_MODEL,
+                             "rig state: the mechanics of its modes are singular");
+    }
+    return 0;
+}
+
 const atd_var *atd_rig_inputs(size_t *nu)
 {
     *nu = RIG_NU;
@@ -677,6 +735,9 @@ int atd_rig_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a)
     r->has_lag = r->table && s->converter_model.lag_s > 0.0;
     a->impl = r;
     a->destroy = rig_destroy;
+    a->state_size = atd_rig_state_size;
+    a->state_save = atd_rig_state_save;
+    a->state_restore = atd_rig_state_restore;
     a->host = &r->host;
     a->scenario = &r->s;
     static const char *const own_names[RIG_NG - RG_BRAKE_A] = {

@@ -137,15 +137,26 @@ static void test_errors(atd_ctx *ctx)
     ATD_CHECK_STATUS(atd_assembly_get_param(a, "gearbox.ratios[1]", &v), ATD_OK);
     ATD_CHECK(v == r0 + 0.5);
 
-    /* Fixed from initialize on. */
+    /* Fixed from initialize on, but for the tunable ones (the vehicle's mass). */
     const atd_model *m = atd_assembly_model(a);
     double x[64];
     ATD_CHECK_STATUS(m->ops->initialize(m->self, s->t_start_s, x), ATD_OK);
-    ATD_CHECK_STATUS(atd_assembly_set_param(a, "vehicle.mass_kg", 1500.0), ATD_ERR_INVALID);
+    ATD_CHECK_STATUS(atd_assembly_set_param(a, "gearbox.final_drive_ratio", 3.5), ATD_ERR_INVALID);
     ATD_CHECK(atd_test_contains(atd_ctx_message(ctx), "fixed once the model is initialized"));
     atd_ctx_clear(ctx);
     ATD_CHECK_STATUS(atd_assembly_get_param(a, "vehicle.mass_kg", &v), ATD_OK);
     ATD_CHECK(v == mass);
+    ATD_CHECK_STATUS(atd_assembly_set_param(a, "vehicle.mass_kg", 1500.0), ATD_OK);
+    ATD_CHECK_STATUS(atd_assembly_get_param(a, "vehicle.mass_kg", &v), ATD_OK);
+    ATD_CHECK(v == 1500.0);
+    size_t mk = 0;
+    atd_param_info mi;
+    ATD_CHECK_STATUS(atd_assembly_param_index(a, "vehicle.mass_kg", &mk), ATD_OK);
+    ATD_CHECK_STATUS(atd_assembly_param_info(a, mk, &mi), ATD_OK);
+    ATD_CHECK(mi.tunable == 1);
+    ATD_CHECK_STATUS(atd_assembly_param_index(a, "gearbox.final_drive_ratio", &mk), ATD_OK);
+    ATD_CHECK_STATUS(atd_assembly_param_info(a, mk, &mi), ATD_OK);
+    ATD_CHECK(mi.tunable == 0);
 
     /* The rig has no engine. */
     atd_scenario *r = load_src(ctx, "scenarios/fig04_rig_open.cfg");
