@@ -45,6 +45,12 @@ fmi3GetContinuousStateDerivativesTYPE fmi3GetContinuousStateDerivatives;
 fmi3GetEventIndicatorsTYPE fmi3GetEventIndicators;
 fmi3GetContinuousStatesTYPE fmi3GetContinuousStates;
 fmi3DoStepTYPE fmi3DoStep;
+fmi3GetFMUStateTYPE fmi3GetFMUState;
+fmi3SetFMUStateTYPE fmi3SetFMUState;
+fmi3FreeFMUStateTYPE fmi3FreeFMUState;
+fmi3SerializedFMUStateSizeTYPE fmi3SerializedFMUStateSize;
+fmi3SerializeFMUStateTYPE fmi3SerializeFMUState;
+fmi3DeserializeFMUStateTYPE fmi3DeserializeFMUState;
 
 static char resources[256];
 
@@ -154,12 +160,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     snprintf(uri, sizeof uri, "file://%s", resources);
     fmi2CallbackFunctions cb = {.logger = logger2, .allocateMemory = calloc, .freeMemory = free};
     void *c = NULL;
+    void *st = NULL; /* an FMU state */
     double t = 0.0, x[NX_MAX], buf[NX_MAX];
     for (size_t i = 0; i < NX_MAX; i++) {
         x[i] = buf[i] = 0.0;
     }
     for (int calls = 0; calls < 48 && r.n > 0; calls++) {
-        unsigned op = byte(&r) % 20;
+        unsigned op = byte(&r) % 21;
         unsigned vr = byte(&r) | (byte(&r) << 8);
         size_t n = byte(&r) % 4;
         double v = value(&r);
@@ -274,6 +281,40 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             (void)(fmi3 ? (int)fmi3GetFloat64(c, NULL, n, NULL, n)
                         : (int)fmi2GetReal(c, NULL, n, NULL));
             break;
+        case 19: {
+            /* FMU state: get, set, free, or a serialized round trip, a byte changed in it */
+            if (n == 0) {
+                (void)(fmi3 ? (int)fmi3GetFMUState(c, &st) : (int)fmi2GetFMUstate(c, &st));
+            } else if (n == 1) {
+                (void)(fmi3 ? (int)fmi3SetFMUState(c, st) : (int)fmi2SetFMUstate(c, st));
+            } else if (n == 2) {
+                (void)(fmi3 ? (int)fmi3FreeFMUState(c, &st) : (int)fmi2FreeFMUstate(c, &st));
+            } else {
+                size_t len = 0;
+                int ok = fmi3 ? fmi3SerializedFMUStateSize(c, st, &len) == fmi3OK
+                              : fmi2SerializedFMUstateSize(c, st, &len) == fmi2OK;
+                unsigned char *ser = ok && len > 0 ? malloc(len) : NULL;
+                if (ser != NULL) {
+                    ok = fmi3 ? fmi3SerializeFMUState(c, st, ser, len) == fmi3OK
+                              : fmi2SerializeFMUstate(c, st, (fmi2Byte *)ser, len) == fmi2OK;
+                    if (ok && (vr & 1)) {
+                        ser[vr % len] ^= (unsigned char)(1u << (vr % 8));
+                    }
+                    void *other = NULL;
+                    size_t l2 = (vr & 2) ? len - (vr % len) : len;
+                    (void)(fmi3 ? (int)fmi3DeserializeFMUState(c, ser, l2, &other)
+                                : (int)fmi2DeSerializeFMUstate(c, (const fmi2Byte *)ser, l2, &other));
+                    if (other != NULL) {
+                        (void)(fmi3 ? (int)fmi3SetFMUState(c, other)
+                                    : (int)fmi2SetFMUstate(c, other));
+                        (void)(fmi3 ? (int)fmi3FreeFMUState(c, &other)
+                                    : (int)fmi2FreeFMUstate(c, &other));
+                    }
+                    free(ser);
+                }
+            }
+            break;
+        }
         default:
             (void)(fmi3 ? (int)fmi3SetFloat64(NULL, vrs, n, vals, n)
                         : (int)fmi2SetReal(NULL, vrs, n, vals));
@@ -287,5 +328,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             fmi2FreeInstance(c);
         }
     }
+    free(st); /* a block of the FMU's (fmu.h), freed as FreeFMUstate frees it */
     return 0;
 }

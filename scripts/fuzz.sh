@@ -38,12 +38,14 @@ printf '\001--params\000p.cfg\000--out\000m.csv\000--sr-step\0001e-6' > "$s/map_
 printf '\002params/engine_2l.cfg' > "$s/check"
 
 # FMI call sequences (fuzz/fuzz_fmi.c): instantiate, initialize, step, get; the model-exchange
-# round of an importer; forbidden orders.
+# round of an importer; forbidden orders; FMU states.
 f="$dir/seeds/fuzz_fmi"
 printf '\002\000\000\000\000\000\000\001\000\000\000\000\000\002\000\000\000\000\000\016\000\000\000\003\000\003\002\000\002\000\000' > "$f/cs2"
 printf '\003\000\000\000\000\000\000\001\000\000\000\000\000\002\000\000\000\000\000\016\000\000\000\003\000' > "$f/cs3"
 printf '\000\000\000\000\000\000\000\001\000\000\000\000\000\002\000\000\000\000\000\013\000\000\001\000\000\014\000\000\000\000\000\005\000\000\000\003\000\010\000\000\000\000\010\015\000\000\001\000\000' > "$f/me2"
 printf '\001\000\000\000\000\000\000\016\000\000\000\000\000\020\000\000\000\000\000\021' > "$f/order3"
+# FMU state calls (op 19: get, set, free, a serialized round trip) among steps
+printf '\002\000\000\000\000\000\000\001\000\000\000\000\000\002\000\000\000\000\000\016\000\000\000\003\000\023\000\000\000\000\000\016\000\000\000\003\000\023\000\000\001\000\000\023\000\000\003\000\000\023\000\001\003\000\000' > "$f/state2"
 
 # A dictionary of every key the file formats document, and libconfig's syntax.
 dict="$dir/seeds/keys.dict"

@@ -229,14 +229,14 @@ static int model_description(atd_ctx *ctx, const atd_scenario *s, const atd_asse
                    "variableNamingConvention=\"flat\" numberOfEventIndicators=\"%zu\">\n",
                 esc(s->name, e2, sizeof e2), x->token, desc, atd_version(), l.ng);
         if (x->me) {
-            xprintf(b, "  <ModelExchange modelIdentifier=\"%s\" canGetAndSetFMUstate=\"false\" "
-                       "canSerializeFMUstate=\"false\" canNotUseMemoryManagementFunctions=\"true\"/>\n",
+            xprintf(b, "  <ModelExchange modelIdentifier=\"%s\" canGetAndSetFMUstate=\"true\" "
+                       "canSerializeFMUstate=\"true\" canNotUseMemoryManagementFunctions=\"true\"/>\n",
                     x->id);
         }
         if (x->cs) {
             xprintf(b, "  <CoSimulation modelIdentifier=\"%s\" "
-                       "canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUstate=\"false\" "
-                       "canSerializeFMUstate=\"false\" canNotUseMemoryManagementFunctions=\"true\"/>\n",
+                       "canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUstate=\"true\" "
+                       "canSerializeFMUstate=\"true\" canNotUseMemoryManagementFunctions=\"true\"/>\n",
                     x->id);
         }
     } else {
@@ -245,13 +245,13 @@ static int model_description(atd_ctx *ctx, const atd_scenario *s, const atd_asse
                    "variableNamingConvention=\"flat\">\n",
                 esc(s->name, e2, sizeof e2), x->token, desc, atd_version());
         if (x->me) {
-            xprintf(b, "  <ModelExchange modelIdentifier=\"%s\" canGetAndSetFMUState=\"false\" "
-                       "canSerializeFMUState=\"false\"/>\n", x->id);
+            xprintf(b, "  <ModelExchange modelIdentifier=\"%s\" canGetAndSetFMUState=\"true\" "
+                       "canSerializeFMUState=\"true\"/>\n", x->id);
         }
         if (x->cs) {
             xprintf(b, "  <CoSimulation modelIdentifier=\"%s\" "
                        "canHandleVariableCommunicationStepSize=\"true\" hasEventMode=\"false\" "
-                       "canGetAndSetFMUState=\"false\" canSerializeFMUState=\"false\"/>\n", x->id);
+                       "canGetAndSetFMUState=\"true\" canSerializeFMUState=\"true\"/>\n", x->id);
         }
     }
 
@@ -369,7 +369,7 @@ static int model_description(atd_ctx *ctx, const atd_scenario *s, const atd_asse
             }
         }
         variable(b, x, type, info.name, l.p0 + (unsigned)k, info.description, "parameter",
-                 "fixed", "exact", info.unit, attrs);
+                 info.tunable ? "tunable" : "fixed", "exact", info.unit, attrs);
     }
     xprintf(b, "  </ModelVariables>\n");
 

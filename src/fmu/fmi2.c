@@ -327,56 +327,47 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     return (fmi2Status)atd_fmu_unsupported(in->fmu, "fmi2SetString (the FMU has no string variables)");
 }
 
-/* ---- what the FMU does not support (canGetAndSetFMUstate and the others are false) ------- */
+/* ---- FMU state (fmu.h: one flat block, also its serialized form) ------------------------- */
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
     INSTANCE(c);
-    (void)FMUstate;
-    return (fmi2Status)atd_fmu_unsupported(in->fmu, "fmi2GetFMUstate");
+    return (fmi2Status)atd_fmu_state_get(in->fmu, FMUstate);
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
     INSTANCE(c);
-    (void)FMUstate;
-    return (fmi2Status)atd_fmu_unsupported(in->fmu, "fmi2SetFMUstate");
+    return (fmi2Status)atd_fmu_state_set(in->fmu, FMUstate);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
     INSTANCE(c);
-    (void)FMUstate;
-    return (fmi2Status)atd_fmu_unsupported(in->fmu, "fmi2FreeFMUstate");
+    return (fmi2Status)atd_fmu_state_free(in->fmu, FMUstate);
 }
 
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) /* NOLINT(readability-non-const-parameter): the standard's signature */
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
 {
     INSTANCE(c);
-    (void)FMUstate;
-    (void)size;
-    return (fmi2Status)atd_fmu_unsupported(in->fmu, "fmi2SerializedFMUstateSize");
+    return (fmi2Status)atd_fmu_state_size(in->fmu, FMUstate, size);
 }
 
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], /* NOLINT(readability-non-const-parameter): the standard's signature */
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
                                  size_t size)
 {
     INSTANCE(c);
-    (void)FMUstate;
-    (void)serializedState;
-    (void)size;
-    return (fmi2Status)atd_fmu_unsupported(in->fmu, "fmi2SerializeFMUstate");
+    return (fmi2Status)atd_fmu_state_serialize(in->fmu, FMUstate, serializedState, size);
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate)
 {
     INSTANCE(c);
-    (void)serializedState;
-    (void)size;
-    (void)FMUstate;
-    return (fmi2Status)atd_fmu_unsupported(in->fmu, "fmi2DeSerializeFMUstate");
+    return (fmi2Status)atd_fmu_state_deserialize(in->fmu, serializedState, size, FMUstate);
 }
+
+/* ---- what the FMU does not support (the capability flags of these are false) -------------- */
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
                                         size_t nUnknown, const fmi2ValueReference vKnown_ref[],

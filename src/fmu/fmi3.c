@@ -794,51 +794,40 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState* FMUState)
 {
     INSTANCE(instance);
-    (void)FMUState;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetFMUState");
+    return (fmi3Status)atd_fmu_state_get(in->fmu, FMUState);
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
 {
     INSTANCE(instance);
-    (void)FMUState;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetFMUState");
+    return (fmi3Status)atd_fmu_state_set(in->fmu, FMUState);
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState* FMUState)
 {
     INSTANCE(instance);
-    (void)FMUState;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3FreeFMUState");
+    return (fmi3Status)atd_fmu_state_free(in->fmu, FMUState);
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState,
-                                      size_t* size) /* NOLINT(readability-non-const-parameter) */
+                                      size_t* size)
 {
     INSTANCE(instance);
-    (void)FMUState;
-    (void)size;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SerializedFMUStateSize");
+    return (fmi3Status)atd_fmu_state_size(in->fmu, FMUState, size);
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState,
-                                 fmi3Byte serializedState[], size_t size) /* NOLINT(readability-non-const-parameter) */
+                                 fmi3Byte serializedState[], size_t size)
 {
     INSTANCE(instance);
-    (void)FMUState;
-    (void)serializedState;
-    (void)size;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SerializeFMUState");
+    return (fmi3Status)atd_fmu_state_serialize(in->fmu, FMUState, serializedState, size);
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[],
                                    size_t size, fmi3FMUState* FMUState)
 {
     INSTANCE(instance);
-    (void)serializedState;
-    (void)size;
-    (void)FMUState;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3DeserializeFMUState");
+    return (fmi3Status)atd_fmu_state_deserialize(in->fmu, serializedState, size, FMUState);
 }
 
 fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance,

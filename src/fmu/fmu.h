@@ -99,6 +99,24 @@ size_t atd_fmu_ng(const atd_fmu *f);
 atd_fmu_status atd_fmu_do_step(atd_fmu *f, double t, double h);
 double atd_fmu_time(const atd_fmu *f);
 
+/* FMU state (docs/fmu.md): the instance's whole state, the assembly's discrete state
+ * (atd_assembly_state_save) with it, as one flat block that is also its serialized form.
+ * Get allocates it into *state (or reuses the block *state points to); Set restores it,
+ * checked first (a block of another FMU, another build, another interface, or corrupted is
+ * refused with a message, and nothing changes); bytes is its size (0 for what is not such a
+ * block); check checks a block of len bytes, function naming the call. Free frees *state
+ * and sets it to NULL; size, serialize and deserialize are FMI's SerializedFMUstateSize,
+ * SerializeFMUstate and DeSerializeFMUstate (a new block). */
+atd_fmu_status atd_fmu_state_get(atd_fmu *f, void **state);
+atd_fmu_status atd_fmu_state_set(atd_fmu *f, const void *state);
+size_t atd_fmu_state_bytes(const void *state);
+atd_fmu_status atd_fmu_state_check(atd_fmu *f, const void *state, size_t len,
+                                   const char *function);
+atd_fmu_status atd_fmu_state_free(atd_fmu *f, void **state);
+atd_fmu_status atd_fmu_state_size(atd_fmu *f, const void *state, size_t *size);
+atd_fmu_status atd_fmu_state_serialize(atd_fmu *f, const void *state, void *buf, size_t size);
+atd_fmu_status atd_fmu_state_deserialize(atd_fmu *f, const void *buf, size_t size, void **state);
+
 /* ATD_FMU_OK in the state after create (or reset), else an error naming function. */
 atd_fmu_status atd_fmu_check_instantiated(atd_fmu *f, const char *function);
 /* A call the FMU does not support: an error status with a message naming it. */

@@ -112,6 +112,34 @@ for scn in fig04_rig_open fig04_rig_lockup fig07_accel_no_lockup fig07_accel_loc
 done
 run fig04_rig_lockup_fmi2_me_euler fig04_rig_lockup 2 me 3e-2 --solver euler
 run fig07_accel_lockup_fmi3_me_euler fig07_accel_lockup 3 me 3e-2 --solver euler --output-interval 0.001
+# A tunable parameter set by fmusim before the run (--start-value; modelDescription.xml
+# declares it variability="tunable"): the run with that value, in both interfaces.
+if "$cli" run "$src/scenarios/fig07_accel_lockup.cfg" --set vehicle.mass_kg=1873.25 \
+        --out "$work/run_heavy" > /dev/null; then
+    for iface in me cs; do
+        name=fig07_accel_lockup_fmi2_${iface}_mass
+        set -- --start-value vehicle.mass_kg 1873.25
+        [ "$iface" = me ] && set -- "$@" --solver cvode --tolerance 1e-8
+        if ! "$fmusim" --interface-type $iface "$@" --output-file "$work/$name.csv" \
+                "$work/fig07_accel_lockup_2.fmu" > "$work/$name.log" 2>&1; then
+            bad "fmusim $name failed: $(tail -3 "$work/$name.log")"
+            continue
+        fi
+        # co-simulation: the lock-up clutch locks 0.3 ms later in the steps of 10 ms, and the
+        # ramping clutch torque one row apart is 3 % of its scale (test_fmu: the same)
+        tol=1e-3
+        [ "$iface" = cs ] && tol=5e-2
+        if result=$("$py" "$compare" "$work/run_heavy/fig07_accel_lockup.csv" "$work/$name.csv" \
+                "$tol" 0.01 --skip "$skip"); then
+            ok
+        else
+            bad "fmusim $name differs from atdrive run --set vehicle.mass_kg=1873.25: $(printf '%s' "$result" | tail -1)"
+        fi
+        echo "$name: $(printf '%s' "$result" | tail -1)"
+    done
+else
+    bad "atdrive run --set vehicle.mass_kg=1873.25 failed"
+fi
 # Co-simulation with the fixed-step mode (--fixed-step), steps of ten grid steps: the run of
 # `atdrive run --fixed-step` on the same grid, to round-off.
 if "$cli" fmu "$src/scenarios/fig07_accel_lockup.cfg" --fmi 3 --kind cs --fixed-step 1e-3 \
