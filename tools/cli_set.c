@@ -5,7 +5,9 @@
 #include <string.h>
 
 #include "atdrive/assembly.h"
+#include "atdrive/io.h"
 #include "atdrive/status.h"
+#include "cli.h"
 #include "cli_output.h"
 
 /* The longest KEY of KEY=VALUE. */
@@ -92,5 +94,24 @@ int atd_cli_sets_apply_converter(atd_ctx *ctx, const char *cmd, const atd_cli_se
         *p = s->converter;
     }
     atd_scenario_destroy(s);
+    return rc;
+}
+
+int atd_cli_converter(atd_ctx *ctx, const char *cmd, const char *params,
+                      const atd_cli_sets *sets, atd_converter_params *p, atd_converter *tc)
+{
+    atd_converter_params_default(p);
+    int rc = params != NULL ? atd_params_load(ctx, params, atd_converter_param_table(), p)
+                            : ATD_OK;
+    if (rc == ATD_OK) {
+        rc = atd_cli_sets_apply_converter(ctx, cmd, sets, p);
+        if (rc != ATD_OK) {
+            return rc; /* its message is printed */
+        }
+        rc = atd_converter_init(ctx, tc, p);
+    }
+    if (rc != ATD_OK) {
+        atd_cli_report(ctx);
+    }
     return rc;
 }

@@ -37,6 +37,12 @@ int atd_cli_sets_apply(atd_ctx *ctx, const char *cmd, const atd_cli_sets *sets,
 int atd_cli_sets_apply_converter(atd_ctx *ctx, const char *cmd, const atd_cli_sets *sets,
                                  atd_converter_params *p);
 
+/* The converter of map and stand: the built-in set, the converter group of the parameter file
+ * `params` (may be NULL) over it, then the --set values; checked and initialised into *tc, *p
+ * keeping the parameters. ATD_OK, or the status after its message is printed. */
+int atd_cli_converter(atd_ctx *ctx, const char *cmd, const char *params,
+                      const atd_cli_sets *sets, atd_converter_params *p, atd_converter *tc);
+
 /* The help line of the option, for the usages. */
 #define ATD_CLI_SET_HELP                                                                     \
     "  --set KEY=VALUE      override a parameter as in the file (repeatable): vehicle.mass_kg=1600,\n" \

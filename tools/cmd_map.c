@@ -277,21 +277,9 @@ static int map_command(int argc, char **argv, int parse_only)
         return ATD_EXIT_FAIL;
     }
     atd_converter_params p;
-    atd_converter_params_default(&p);
     atd_converter tc;
-    int rc = ATD_OK;
-    if (params) {
-        rc = atd_params_load(ctx, params, atd_converter_param_table(), &p);
-    }
-    if (rc == ATD_OK && atd_cli_sets_apply_converter(ctx, "atdrive map", &sets, &p) != ATD_OK) {
-        atd_ctx_destroy(ctx);
-        return ATD_EXIT_FAIL;
-    }
-    if (rc == ATD_OK) {
-        rc = atd_converter_init(ctx, &tc, &p);
-    }
+    int rc = atd_cli_converter(ctx, "atdrive map", params, &sets, &p, &tc);
     if (rc != ATD_OK) {
-        atd_cli_report(ctx);
         atd_ctx_destroy(ctx);
         return ATD_EXIT_FAIL;
     }

@@ -153,23 +153,13 @@ int atd_cmd_stand(int argc, char **argv)
         return ATD_EXIT_FAIL;
     }
     atd_converter_params p;
-    atd_converter_params_default(&p);
     atd_converter tc;
-    int rc = ATD_OK;
-    if (params) {
-        rc = atd_params_load(ctx, params, atd_converter_param_table(), &p);
-    }
-    if (rc == ATD_OK && atd_cli_sets_apply_converter(ctx, "atdrive stand", &sets, &p) != ATD_OK) {
+    if (atd_cli_converter(ctx, "atdrive stand", params, &sets, &p, &tc) != ATD_OK) {
         atd_ctx_destroy(ctx);
         return ATD_EXIT_FAIL;
     }
-    if (rc == ATD_OK) {
-        rc = atd_converter_init(ctx, &tc, &p);
-    }
     atd_stand_steady st;
-    if (rc == ATD_OK) {
-        rc = atd_stand_steady_run(ctx, &tc, speeds, nspeeds, sr_max, sr_step, &st);
-    }
+    int rc = atd_stand_steady_run(ctx, &tc, speeds, nspeeds, sr_max, sr_step, &st);
     if (rc == ATD_OK) {
         printf("converter test stand: %s\n", params ? params : "built-in Honda CR-V set");
         printf("steady (atd_converter_steady; SR 0 to %g in steps of %g; pump speeds", sr_max,
