@@ -24,6 +24,7 @@
 #include "atdrive/status.h"
 #include "writers/csv.h"
 #include "test_util.h"
+#include "test_tmpdir.h"
 
 static char tmpdir[256];
 
@@ -383,37 +384,14 @@ static void test_abort(void)
     atd_ctx_destroy(ctx);
 }
 
-static int remove_all(void)
-{
-    DIR *d = opendir(tmpdir);
-    struct dirent *e;
-    while (d != NULL && (e = readdir(d)) != NULL) {
-        char p[600];
-        if (strcmp(e->d_name, ".") != 0 && strcmp(e->d_name, "..") != 0) {
-            snprintf(p, sizeof p, "%s/%s", tmpdir, e->d_name);
-            remove(p);
-        }
-    }
-    if (d != NULL) {
-        closedir(d);
-    }
-    return rmdir(tmpdir);
-}
-
 int main(void)
 {
-    snprintf(tmpdir, sizeof tmpdir, "/tmp/atd_test_csv_writer_XXXXXX");
-    if (mkdtemp(tmpdir) == NULL) {
-        perror("mkdtemp");
+    if (atd_test_tmpdir_make(tmpdir, sizeof tmpdir, "test_csv_writer") != 0) {
         return 2;
     }
     test_same_file();
     test_failed_write();
     test_abort();
-    if (atd_test_failed_ == 0) {
-        remove_all();
-    } else {
-        fprintf(stderr, "test files kept in %s\n", tmpdir);
-    }
+    atd_test_tmpdir_finish(tmpdir);
     ATD_TEST_END();
 }

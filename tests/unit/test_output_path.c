@@ -20,6 +20,7 @@
 #include "io/output.h"
 #include "writers/matfile.h"
 #include "test_util.h"
+#include "test_tmpdir.h"
 
 static char tmpdir[256];
 
@@ -435,28 +436,9 @@ static void test_bounded(atd_ctx *ctx)
     remove(path);
 }
 
-static int remove_all(void)
-{
-    DIR *d = opendir(tmpdir);
-    struct dirent *e;
-    while (d != NULL && (e = readdir(d)) != NULL) {
-        char p[600];
-        if (strcmp(e->d_name, ".") != 0 && strcmp(e->d_name, "..") != 0) {
-            snprintf(p, sizeof p, "%s/%s", tmpdir, e->d_name);
-            remove(p);
-        }
-    }
-    if (d != NULL) {
-        closedir(d);
-    }
-    return rmdir(tmpdir);
-}
-
 int main(void)
 {
-    snprintf(tmpdir, sizeof tmpdir, "/tmp/atd_test_output_path_XXXXXX");
-    if (mkdtemp(tmpdir) == NULL) {
-        perror("mkdtemp");
+    if (atd_test_tmpdir_make(tmpdir, sizeof tmpdir, "test_output_path") != 0) {
         return 2;
     }
     atd_ctx *ctx = atd_ctx_create();
@@ -468,10 +450,6 @@ int main(void)
     test_stream(ctx);
     test_bounded(ctx);
     atd_ctx_destroy(ctx);
-    if (atd_test_failed_ == 0) {
-        remove_all();
-    } else {
-        fprintf(stderr, "test files kept in %s\n", tmpdir);
-    }
+    atd_test_tmpdir_finish(tmpdir);
     ATD_TEST_END();
 }

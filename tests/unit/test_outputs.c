@@ -24,6 +24,7 @@
 #include "writers/report.h"
 #include "writers/text.h"
 #include "test_util.h"
+#include "test_tmpdir.h"
 
 static char tmpdir[256];
 
@@ -221,28 +222,9 @@ static void test_plot_edges(void)
     atd_ctx_destroy(ctx);
 }
 
-static int remove_all(void)
-{
-    DIR *d = opendir(tmpdir);
-    struct dirent *e;
-    while (d != NULL && (e = readdir(d)) != NULL) {
-        char p[600];
-        if (strcmp(e->d_name, ".") != 0 && strcmp(e->d_name, "..") != 0) {
-            snprintf(p, sizeof p, "%s/%s", tmpdir, e->d_name);
-            remove(p);
-        }
-    }
-    if (d != NULL) {
-        closedir(d);
-    }
-    return rmdir(tmpdir);
-}
-
 int main(void)
 {
-    snprintf(tmpdir, sizeof tmpdir, "/tmp/atd_test_outputs_XXXXXX");
-    if (mkdtemp(tmpdir) == NULL) {
-        perror("mkdtemp");
+    if (atd_test_tmpdir_make(tmpdir, sizeof tmpdir, "test_outputs") != 0) {
         return 2;
     }
     test_mat_size();
@@ -250,10 +232,6 @@ int main(void)
     test_targets();
     test_text();
     test_plot_edges();
-    if (atd_test_failed_ == 0) {
-        remove_all();
-    } else {
-        fprintf(stderr, "test files kept in %s\n", tmpdir);
-    }
+    atd_test_tmpdir_finish(tmpdir);
     ATD_TEST_END();
 }
