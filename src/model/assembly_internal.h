@@ -15,4 +15,8 @@ int atd_assembly_build(atd_ctx *ctx, const atd_scenario *s, atd_assembly *a);
  * message is on ctx. `atdrive check` applies it, so that check and run refuse the same. */
 int atd_assembly_try_start(atd_ctx *ctx, const atd_scenario *s);
 
+/* The names of the tunable parameters ("group.key"; an array's key covers its elements),
+ * *n of them (assembly_params.c, with the reasons). */
+const char *const *atd_assembly_tunable_names(size_t *n);
+
 #endif

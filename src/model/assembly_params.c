@@ -188,9 +188,21 @@ static const char *const tunable_params[] = {
     "driver.preview_s",
     "driver.smoothing_s",
     "driver.mass_factor",
+    "driver.kp_N_s_m",
+    "driver.ki_N_m",
     "driver.antiwindup_time_s",
+    "driver.full_throttle_force_N",
+    "driver.full_brake_torque_Nm",
+    "driver.dead_band_N",
     "driver.stop_speed_kmh",
+    "driver.stop_brake_Nm",
 };
+
+const char *const *atd_assembly_tunable_names(size_t *n)
+{
+    *n = sizeof tunable_params / sizeof tunable_params[0];
+    return tunable_params;
+}
 
 static int ref_tunable(const param_ref *r)
 {

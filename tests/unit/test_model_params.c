@@ -13,7 +13,9 @@
 #include "atdrive/io.h"
 #include "atdrive/scenario.h"
 #include "atdrive/solver.h"
+#include "atdrive/cycle.h"
 #include "atdrive/status.h"
+#include "model/assembly_internal.h"
 #include "test_util.h"
 
 static atd_scenario *load(atd_ctx *ctx, const char *path)
@@ -467,6 +469,53 @@ static void test_text_values(atd_ctx *ctx)
     }
 }
 
+/* Every name of the tunable list is a parameter of a driveline with a driver (a misspelt
+ * name would make a parameter silently fixed), marked tunable; the ratios are not. */
+static void test_tunable_names(atd_ctx *ctx)
+{
+    atd_scenario *s = atd_scenario_create(ctx, ATD_SCENARIO_DRIVELINE);
+    atd_cycle *c = atd_cycle_create(ctx, "ramp", 3, 0);
+    ATD_CHECK(s != NULL && c != NULL);
+    atd_assembly *a = NULL;
+    if (s != NULL && c != NULL) {
+        static const double t[] = {0.0, 10.0, 20.0}, v[] = {0.0, 10.0, 0.0};
+        memcpy(c->t_s, t, sizeof t);
+        memcpy(c->v_m_s, v, sizeof v);
+        ATD_CHECK_STATUS(atd_cycle_apply(ctx, c, s), ATD_OK);
+        a = atd_assembly_create(ctx, s);
+    }
+    ATD_CHECK(a != NULL);
+    size_t n = 0, index = 0;
+    const char *const *names = atd_assembly_tunable_names(&n);
+    ATD_CHECK(n > 40);
+    for (size_t i = 0; a != NULL && i < n; i++) {
+        char name[128];
+        snprintf(name, sizeof name, "%s", names[i]);
+        int rc = atd_assembly_param_index(a, name, &index);
+        if (rc != ATD_OK) { /* an array: its first element */
+            snprintf(name, sizeof name, "%s[0]", names[i]);
+            rc = atd_assembly_param_index(a, name, &index);
+        }
+        atd_param_info info;
+        int ok = rc == ATD_OK && atd_assembly_param_info(a, index, &info) == ATD_OK &&
+                 info.tunable;
+        if (!ok) {
+            fprintf(stderr, "tunable name %s: not a tunable parameter\n", names[i]);
+        }
+        ATD_CHECK(ok);
+    }
+    atd_param_info info;
+    if (a != NULL && atd_assembly_param_index(a, "gearbox.ratios[0]", &index) == ATD_OK &&
+        atd_assembly_param_info(a, index, &info) == ATD_OK) {
+        ATD_CHECK(!info.tunable);
+    } else {
+        ATD_CHECK(0);
+    }
+    atd_assembly_destroy(a);
+    atd_cycle_destroy(c);
+    atd_scenario_destroy(s);
+}
+
 int main(void)
 {
     atd_ctx *ctx = atd_ctx_create();
@@ -480,6 +529,7 @@ int main(void)
     test_inputs_kept(ctx);
     test_batch_sweep(ctx);
     test_text_values(ctx);
+    test_tunable_names(ctx);
     atd_ctx_destroy(ctx);
     ATD_TEST_END();
 }
