@@ -20,40 +20,19 @@
 #include "atdrive/status.h"
 #include "atdrive/version.h"
 #include "model/assembly_internal.h"
+#include "model/fnv.h"
 
 #define ATD_STATE_VERSION 1u
 #define HEADER 48u
 
 static const char magic[8] = {'A', 'T', 'D', 'S', 'T', 'A', 'T', 'E'};
 
-static uint64_t fnv(uint64_t h, const void *p, size_t n)
-{
-    const unsigned char *b = p;
-    for (size_t i = 0; i < n; i++) {
-        h ^= b[i];
-        h *= 1099511628211ULL;
-    }
-    return h;
-}
-
-#define FNV_BASIS 14695981039346656037ULL
-
-/* FNV-1a of the 8 bytes of v, least significant first. */
-static uint64_t fnv_u(uint64_t h, uint64_t v)
-{
-    for (int i = 0; i < 8; i++) {
-        h ^= (v >> (8 * i)) & 0xffu;
-        h *= 1099511628211ULL;
-    }
-    return h;
-}
-
 static uint64_t build_tag(const atd_assembly *a)
 {
     const char *v = atd_version();
-    uint64_t h = fnv(FNV_BASIS, v, strlen(v));
-    h = fnv_u(h, (uint64_t)a->state_size);
-    return fnv_u(h, (uint64_t)sizeof(atd_host_state));
+    uint64_t h = atd_fnv64(ATD_FNV64_BASIS, v, strlen(v));
+    h = atd_fnv64_u(h, (uint64_t)a->state_size);
+    return atd_fnv64_u(h, (uint64_t)sizeof(atd_host_state));
 }
 
 size_t atd_assembly_state_size(const atd_assembly *a)
@@ -76,7 +55,7 @@ int atd_assembly_state_save(const atd_assembly *a, void *buf, size_t len)
     }
     uint32_t version = ATD_STATE_VERSION, kind = (uint32_t)a->kind;
     uint64_t size = a->state_size, nx = a->model.nx, tag = build_tag(a);
-    uint64_t sum = fnv(FNV_BASIS, b + HEADER, a->state_size);
+    uint64_t sum = atd_fnv64(ATD_FNV64_BASIS, b + HEADER, a->state_size);
     memcpy(b, magic, sizeof magic);
     memcpy(b + 8, &version, 4);
     memcpy(b + 12, &kind, 4);
@@ -118,7 +97,7 @@ int atd_assembly_state_restore(atd_assembly *a, const void *buf, size_t len)
                              (unsigned long long)nx,
                              a->kind == ATD_SCENARIO_RIG ? "rig" : "driveline", a->model.nx);
     }
-    if (len != HEADER + size || fnv(FNV_BASIS, b + HEADER, (size_t)size) != sum) {
+    if (len != HEADER + size || atd_fnv64(ATD_FNV64_BASIS, b + HEADER, (size_t)size) != sum) {
         return atd_ctx_error(ctx, ATD_ERR_INVALID,
                              "atd_assembly_state_restore: the state is corrupted (%zu bytes, "
                              "%llu expected, or its checksum does not match)", len,
