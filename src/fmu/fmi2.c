@@ -228,38 +228,23 @@ static fmi2Status get_values(fmi2_instance *in, char kind, const fmi2ValueRefere
     return fmi2OK;
 }
 
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       fmi2Real value[])
-{
-    INSTANCE(c);
-    double out[GET_SET_CHUNK];
-    if (nvr > 0 && value == NULL) {
-        return (fmi2Status)atd_fmu_get(in->fmu, 'r', vr, nvr, NULL);
+/* GetReal, GetInteger and GetBoolean: the values of kind through get_values, whose argument of
+ * that type is value (one definition each, generated). */
+#define GET_FUNCTION(Name, Type, kind, r, i, b)                                                   \
+    fmi2Status fmi2Get##Name(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,          \
+                             Type value[])                                                        \
+    {                                                                                             \
+        INSTANCE(c);                                                                              \
+        double out[GET_SET_CHUNK];                                                                \
+        if (nvr > 0 && value == NULL) {                                                           \
+            return (fmi2Status)atd_fmu_get(in->fmu, kind, vr, nvr, NULL);                         \
+        }                                                                                         \
+        return get_values(in, kind, vr, nvr, out, r, i, b);                                       \
     }
-    return get_values(in, 'r', vr, nvr, out, value, NULL, NULL);
-}
 
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          fmi2Integer value[])
-{
-    INSTANCE(c);
-    double out[GET_SET_CHUNK];
-    if (nvr > 0 && value == NULL) {
-        return (fmi2Status)atd_fmu_get(in->fmu, 'i', vr, nvr, NULL);
-    }
-    return get_values(in, 'i', vr, nvr, out, NULL, value, NULL);
-}
-
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          fmi2Boolean value[])
-{
-    INSTANCE(c);
-    double out[GET_SET_CHUNK];
-    if (nvr > 0 && value == NULL) {
-        return (fmi2Status)atd_fmu_get(in->fmu, 'b', vr, nvr, NULL);
-    }
-    return get_values(in, 'b', vr, nvr, out, NULL, NULL, value);
-}
+GET_FUNCTION(Real, fmi2Real, 'r', value, NULL, NULL)
+GET_FUNCTION(Integer, fmi2Integer, 'i', NULL, value, NULL)
+GET_FUNCTION(Boolean, fmi2Boolean, 'b', NULL, NULL, value)
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                          fmi2String value[])
@@ -294,26 +279,19 @@ static fmi2Status set_values(fmi2_instance *in, char kind, const fmi2ValueRefere
     return fmi2OK;
 }
 
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       const fmi2Real value[])
-{
-    INSTANCE(c);
-    return set_values(in, 'r', vr, nvr, value != NULL ? value : NULL, NULL, NULL);
-}
+/* SetReal, SetInteger and SetBoolean: the values of kind through set_values, whose argument of
+ * that type is value (one definition each, generated). */
+#define SET_FUNCTION(Name, Type, kind, r, i, b)                                                   \
+    fmi2Status fmi2Set##Name(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,          \
+                             const Type value[])                                                  \
+    {                                                                                             \
+        INSTANCE(c);                                                                              \
+        return set_values(in, kind, vr, nvr, r, i, b);                                            \
+    }
 
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          const fmi2Integer value[])
-{
-    INSTANCE(c);
-    return set_values(in, 'i', vr, nvr, NULL, value, NULL);
-}
-
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          const fmi2Boolean value[])
-{
-    INSTANCE(c);
-    return set_values(in, 'b', vr, nvr, NULL, NULL, value);
-}
+SET_FUNCTION(Real, fmi2Real, 'r', value, NULL, NULL)
+SET_FUNCTION(Integer, fmi2Integer, 'i', NULL, value, NULL)
+SET_FUNCTION(Boolean, fmi2Boolean, 'b', NULL, NULL, value)
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                          const fmi2String value[])

@@ -271,101 +271,83 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
     return (fmi3Status)atd_fmu_set(in->fmu, 'r', valueReferences, nValueReferences, values);
 }
 
-fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                        size_t nValueReferences, fmi3Int32 values[], size_t nValues)
+/* The conversions of the integer and boolean values to and from the instance's doubles. */
+static fmi3Int32 from_double_Int32(double v)
 {
-    INSTANCE(instance);
-    double v[CHUNK];
-    if (check_counts(in, nValueReferences, nValues, "Get") != fmi3OK) {
-        return fmi3Error;
-    }
-    if (nValueReferences > 0 && (valueReferences == NULL || values == NULL)) {
-        return (fmi3Status)atd_fmu_get(in->fmu, 'i', NULL, nValueReferences, NULL);
-    }
-    for (size_t at = 0; at < nValueReferences; at += CHUNK) {
-        size_t n = nValueReferences - at < CHUNK ? nValueReferences - at : CHUNK;
-        fmi3Status s = (fmi3Status)atd_fmu_get(in->fmu, 'i', valueReferences + at, n, v);
-        if (s > fmi3Warning) {
-            return s;
-        }
-        for (size_t k = 0; k < n; k++) {
-            values[at + k] = (fmi3Int32)v[k];
-        }
-    }
-    return fmi3OK;
+    return (fmi3Int32)v;
 }
 
-fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                        size_t nValueReferences, const fmi3Int32 values[], size_t nValues)
+static fmi3Boolean from_double_Boolean(double v)
 {
-    INSTANCE(instance);
-    double v[CHUNK];
-    if (check_counts(in, nValueReferences, nValues, "Set") != fmi3OK) {
-        return fmi3Error;
-    }
-    if (nValueReferences > 0 && (valueReferences == NULL || values == NULL)) {
-        return (fmi3Status)atd_fmu_set(in->fmu, 'i', NULL, nValueReferences, NULL);
-    }
-    for (size_t at = 0; at < nValueReferences; at += CHUNK) {
-        size_t n = nValueReferences - at < CHUNK ? nValueReferences - at : CHUNK;
-        for (size_t k = 0; k < n; k++) {
-            v[k] = values[at + k];
-        }
-        fmi3Status s = (fmi3Status)atd_fmu_set(in->fmu, 'i', valueReferences + at, n, v);
-        if (s > fmi3Warning) {
-            return s;
-        }
-    }
-    return fmi3OK;
+    return v != 0.0;
 }
 
-fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                          size_t nValueReferences, fmi3Boolean values[], size_t nValues)
+static double to_double_Int32(fmi3Int32 v)
 {
-    INSTANCE(instance);
-    double v[CHUNK];
-    if (check_counts(in, nValueReferences, nValues, "Get") != fmi3OK) {
-        return fmi3Error;
-    }
-    if (nValueReferences > 0 && (valueReferences == NULL || values == NULL)) {
-        return (fmi3Status)atd_fmu_get(in->fmu, 'b', NULL, nValueReferences, NULL);
-    }
-    for (size_t at = 0; at < nValueReferences; at += CHUNK) {
-        size_t n = nValueReferences - at < CHUNK ? nValueReferences - at : CHUNK;
-        fmi3Status s = (fmi3Status)atd_fmu_get(in->fmu, 'b', valueReferences + at, n, v);
-        if (s > fmi3Warning) {
-            return s;
-        }
-        for (size_t k = 0; k < n; k++) {
-            values[at + k] = v[k] != 0.0;
-        }
-    }
-    return fmi3OK;
+    return v;
 }
 
-fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                          size_t nValueReferences, const fmi3Boolean values[], size_t nValues)
+static double to_double_Boolean(fmi3Boolean v)
 {
-    INSTANCE(instance);
-    double v[CHUNK];
-    if (check_counts(in, nValueReferences, nValues, "Set") != fmi3OK) {
-        return fmi3Error;
-    }
-    if (nValueReferences > 0 && (valueReferences == NULL || values == NULL)) {
-        return (fmi3Status)atd_fmu_set(in->fmu, 'b', NULL, nValueReferences, NULL);
-    }
-    for (size_t at = 0; at < nValueReferences; at += CHUNK) {
-        size_t n = nValueReferences - at < CHUNK ? nValueReferences - at : CHUNK;
-        for (size_t k = 0; k < n; k++) {
-            v[k] = values[at + k] ? 1.0 : 0.0;
-        }
-        fmi3Status s = (fmi3Status)atd_fmu_set(in->fmu, 'b', valueReferences + at, n, v);
-        if (s > fmi3Warning) {
-            return s;
-        }
-    }
-    return fmi3OK;
+    return v ? 1.0 : 0.0;
 }
+
+/* GetInt32, SetInt32, GetBoolean and SetBoolean: the values of kind, converted chunk by chunk
+ * (one definition each, generated). */
+#define GET_CONVERTED(Type, kind)                                                                 \
+    fmi3Status fmi3Get##Type(fmi3Instance instance, const fmi3ValueReference valueReferences[],   \
+                             size_t nValueReferences, fmi3##Type values[], size_t nValues)        \
+    {                                                                                             \
+        INSTANCE(instance);                                                                       \
+        double v[CHUNK];                                                                          \
+        if (check_counts(in, nValueReferences, nValues, "Get") != fmi3OK) {                       \
+            return fmi3Error;                                                                     \
+        }                                                                                         \
+        if (nValueReferences > 0 && (valueReferences == NULL || values == NULL)) {                \
+            return (fmi3Status)atd_fmu_get(in->fmu, kind, NULL, nValueReferences, NULL);          \
+        }                                                                                         \
+        for (size_t at = 0; at < nValueReferences; at += CHUNK) {                                 \
+            size_t n = nValueReferences - at < CHUNK ? nValueReferences - at : CHUNK;             \
+            fmi3Status s = (fmi3Status)atd_fmu_get(in->fmu, kind, valueReferences + at, n, v);    \
+            if (s > fmi3Warning) {                                                                \
+                return s;                                                                         \
+            }                                                                                     \
+            for (size_t k = 0; k < n; k++) {                                                      \
+                values[at + k] = from_double_##Type(v[k]);                                        \
+            }                                                                                     \
+        }                                                                                         \
+        return fmi3OK;                                                                            \
+    }
+
+#define SET_CONVERTED(Type, kind)                                                                 \
+    fmi3Status fmi3Set##Type(fmi3Instance instance, const fmi3ValueReference valueReferences[],   \
+                             size_t nValueReferences, const fmi3##Type values[], size_t nValues)  \
+    {                                                                                             \
+        INSTANCE(instance);                                                                       \
+        double v[CHUNK];                                                                          \
+        if (check_counts(in, nValueReferences, nValues, "Set") != fmi3OK) {                       \
+            return fmi3Error;                                                                     \
+        }                                                                                         \
+        if (nValueReferences > 0 && (valueReferences == NULL || values == NULL)) {                \
+            return (fmi3Status)atd_fmu_set(in->fmu, kind, NULL, nValueReferences, NULL);          \
+        }                                                                                         \
+        for (size_t at = 0; at < nValueReferences; at += CHUNK) {                                 \
+            size_t n = nValueReferences - at < CHUNK ? nValueReferences - at : CHUNK;             \
+            for (size_t k = 0; k < n; k++) {                                                      \
+                v[k] = to_double_##Type(values[at + k]);                                          \
+            }                                                                                     \
+            fmi3Status s = (fmi3Status)atd_fmu_set(in->fmu, kind, valueReferences + at, n, v);    \
+            if (s > fmi3Warning) {                                                                \
+                return s;                                                                         \
+            }                                                                                     \
+        }                                                                                         \
+        return fmi3OK;                                                                            \
+    }
+
+GET_CONVERTED(Int32, 'i')
+SET_CONVERTED(Int32, 'i')
+GET_CONVERTED(Boolean, 'b')
+SET_CONVERTED(Boolean, 'b')
 
 /* ---- model exchange ---------------------------------------------------------------------- */
 
@@ -521,104 +503,43 @@ fmi3Instance fmi3InstantiateScheduledExecution(
     return NULL;
 }
 
-fmi3Status fmi3GetFloat32(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
-                          size_t nValueReferences, fmi3Float32 values[], size_t nValues) /* NOLINT(readability-non-const-parameter) */
-{
-    INSTANCE(instance);
-    (void)valueReferences;
-    (void)nValueReferences;
-    (void)values;
-    (void)nValues;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetFloat32");
-}
+/* The getters and setters of the types the FMU has no variable of: an error naming the
+ * function (one definition each, generated). */
+/* NOLINTBEGIN(readability-non-const-parameter) */
+#define UNSUPPORTED_GET(Type)                                                                     \
+    fmi3Status fmi3Get##Type(fmi3Instance instance, const fmi3ValueReference valueReferences[],   \
+                             size_t nValueReferences, fmi3##Type values[], size_t nValues)        \
+    {                                                                                             \
+        INSTANCE(instance);                                                                       \
+        (void)valueReferences;                                                                    \
+        (void)nValueReferences;                                                                   \
+        (void)values;                                                                             \
+        (void)nValues;                                                                            \
+        return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3Get" #Type);                         \
+    }
 
-fmi3Status fmi3GetInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
-                       size_t nValueReferences, fmi3Int8 values[], size_t nValues) /* NOLINT(readability-non-const-parameter) */
-{
-    INSTANCE(instance);
-    (void)valueReferences;
-    (void)nValueReferences;
-    (void)values;
-    (void)nValues;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetInt8");
-}
+#define UNSUPPORTED_SET(Type)                                                                     \
+    fmi3Status fmi3Set##Type(fmi3Instance instance, const fmi3ValueReference valueReferences[],   \
+                             size_t nValueReferences, const fmi3##Type values[], size_t nValues)  \
+    {                                                                                             \
+        INSTANCE(instance);                                                                       \
+        (void)valueReferences;                                                                    \
+        (void)nValueReferences;                                                                   \
+        (void)values;                                                                             \
+        (void)nValues;                                                                            \
+        return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3Set" #Type);                         \
+    }
 
-fmi3Status fmi3GetUInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
-                        size_t nValueReferences, fmi3UInt8 values[], size_t nValues) /* NOLINT(readability-non-const-parameter) */
-{
-    INSTANCE(instance);
-    (void)valueReferences;
-    (void)nValueReferences;
-    (void)values;
-    (void)nValues;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetUInt8");
-}
-
-fmi3Status fmi3GetInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
-                        size_t nValueReferences, fmi3Int16 values[], size_t nValues) /* NOLINT(readability-non-const-parameter) */
-{
-    INSTANCE(instance);
-    (void)valueReferences;
-    (void)nValueReferences;
-    (void)values;
-    (void)nValues;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetInt16");
-}
-
-fmi3Status fmi3GetUInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
-                         size_t nValueReferences, fmi3UInt16 values[], size_t nValues) /* NOLINT(readability-non-const-parameter) */
-{
-    INSTANCE(instance);
-    (void)valueReferences;
-    (void)nValueReferences;
-    (void)values;
-    (void)nValues;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetUInt16");
-}
-
-fmi3Status fmi3GetUInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
-                         size_t nValueReferences, fmi3UInt32 values[], size_t nValues) /* NOLINT(readability-non-const-parameter) */
-{
-    INSTANCE(instance);
-    (void)valueReferences;
-    (void)nValueReferences;
-    (void)values;
-    (void)nValues;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetUInt32");
-}
-
-fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
-                        size_t nValueReferences, fmi3Int64 values[], size_t nValues) /* NOLINT(readability-non-const-parameter) */
-{
-    INSTANCE(instance);
-    (void)valueReferences;
-    (void)nValueReferences;
-    (void)values;
-    (void)nValues;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetInt64");
-}
-
-fmi3Status fmi3GetUInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
-                         size_t nValueReferences, fmi3UInt64 values[], size_t nValues) /* NOLINT(readability-non-const-parameter) */
-{
-    INSTANCE(instance);
-    (void)valueReferences;
-    (void)nValueReferences;
-    (void)values;
-    (void)nValues;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetUInt64");
-}
-
-fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                         size_t nValueReferences, fmi3String values[], size_t nValues)
-{
-    INSTANCE(instance);
-    (void)valueReferences;
-    (void)nValueReferences;
-    (void)values;
-    (void)nValues;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetString");
-}
+UNSUPPORTED_GET(Float32)
+UNSUPPORTED_GET(Int8)
+UNSUPPORTED_GET(UInt8)
+UNSUPPORTED_GET(Int16)
+UNSUPPORTED_GET(UInt16)
+UNSUPPORTED_GET(UInt32)
+UNSUPPORTED_GET(Int64)
+UNSUPPORTED_GET(UInt64)
+UNSUPPORTED_GET(String)
+/* NOLINTEND(readability-non-const-parameter) */
 
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], /* NOLINT(readability-non-const-parameter) */
                          size_t nValueReferences, size_t valueSizes[], fmi3Binary values[], /* NOLINT(readability-non-const-parameter) */
@@ -643,104 +564,15 @@ fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueRef
     return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3GetClock");
 }
 
-fmi3Status fmi3SetFloat32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                          size_t nValueReferences, const fmi3Float32 values[], size_t nValues)
-{
-    INSTANCE(instance);
-    (void)valueReferences;
-    (void)nValueReferences;
-    (void)values;
-    (void)nValues;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetFloat32");
-}
-
-fmi3Status fmi3SetInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                       size_t nValueReferences, const fmi3Int8 values[], size_t nValues)
-{
-    INSTANCE(instance);
-    (void)valueReferences;
-    (void)nValueReferences;
-    (void)values;
-    (void)nValues;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetInt8");
-}
-
-fmi3Status fmi3SetUInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                        size_t nValueReferences, const fmi3UInt8 values[], size_t nValues)
-{
-    INSTANCE(instance);
-    (void)valueReferences;
-    (void)nValueReferences;
-    (void)values;
-    (void)nValues;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetUInt8");
-}
-
-fmi3Status fmi3SetInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                        size_t nValueReferences, const fmi3Int16 values[], size_t nValues)
-{
-    INSTANCE(instance);
-    (void)valueReferences;
-    (void)nValueReferences;
-    (void)values;
-    (void)nValues;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetInt16");
-}
-
-fmi3Status fmi3SetUInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                         size_t nValueReferences, const fmi3UInt16 values[], size_t nValues)
-{
-    INSTANCE(instance);
-    (void)valueReferences;
-    (void)nValueReferences;
-    (void)values;
-    (void)nValues;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetUInt16");
-}
-
-fmi3Status fmi3SetUInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                         size_t nValueReferences, const fmi3UInt32 values[], size_t nValues)
-{
-    INSTANCE(instance);
-    (void)valueReferences;
-    (void)nValueReferences;
-    (void)values;
-    (void)nValues;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetUInt32");
-}
-
-fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                        size_t nValueReferences, const fmi3Int64 values[], size_t nValues)
-{
-    INSTANCE(instance);
-    (void)valueReferences;
-    (void)nValueReferences;
-    (void)values;
-    (void)nValues;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetInt64");
-}
-
-fmi3Status fmi3SetUInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                         size_t nValueReferences, const fmi3UInt64 values[], size_t nValues)
-{
-    INSTANCE(instance);
-    (void)valueReferences;
-    (void)nValueReferences;
-    (void)values;
-    (void)nValues;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetUInt64");
-}
-
-fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                         size_t nValueReferences, const fmi3String values[], size_t nValues)
-{
-    INSTANCE(instance);
-    (void)valueReferences;
-    (void)nValueReferences;
-    (void)values;
-    (void)nValues;
-    return (fmi3Status)atd_fmu_unsupported(in->fmu, "fmi3SetString");
-}
+UNSUPPORTED_SET(Float32)
+UNSUPPORTED_SET(Int8)
+UNSUPPORTED_SET(UInt8)
+UNSUPPORTED_SET(Int16)
+UNSUPPORTED_SET(UInt16)
+UNSUPPORTED_SET(UInt32)
+UNSUPPORTED_SET(Int64)
+UNSUPPORTED_SET(UInt64)
+UNSUPPORTED_SET(String)
 
 fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                          size_t nValueReferences, const size_t valueSizes[],
