@@ -1,5 +1,7 @@
-/* atdrive sweep SPEC: the runs of a sweep file over the cores (atd_run_batch_hooked, OpenMP)
- * or over MPI ranks (sweep_mpi.c), one row per run in one table.
+/* atdrive sweep SPEC: the runs of a sweep file over the cores (sweep_job.c:
+ * atd_run_batch_hooked, OpenMP) or over MPI ranks (sweep_mpi.c), one row per run in one
+ * table; this file holds the command line, the base scenario, the table and --resume, and
+ * the end of the sweep (its results: sweep_output.c).
  *
  * The table, DIR/<name>.csv, is written in run order as the runs finish: a row waits until
  * the rows before it are written, and every row is flushed, so that a sweep killed at any
@@ -17,11 +19,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <time.h>
 #include <unistd.h>
 
 #include "atdrive/assembly.h"
-#include "atdrive/batch.h"
 #include "atdrive/io.h"
 #include "atdrive/scenario.h"
 #include "atdrive/status.h"
@@ -30,486 +30,22 @@
 #include "cli_set.h"
 #include "io/infile.h"
 #include "sweep.h"
-#include "writers/fmtdouble.h"
-#include "writers/matfile.h"
-#include "writers/outfile.h"
-
-/* Rows of a run between two calls of the serve hook (about 5 ms of a launch). */
-#define SERVE_EVERY_ROWS 64
-/* Runs handed to one batch call: their accumulators are allocated per chunk. */
-#define CHUNK_RUNS 4096
-/* The largest table --resume reads back. */
-#define TABLE_MAX_BYTES ((size_t)4 << 30)
-
-/* What a run gathers from its rows. */
-typedef struct run_acc {
-    double *v;        /* n_metrics values */
-    double *sum;      /* METRIC_MEAN: the integral so far */
-    double *prev;     /* the previous row's value of each metric's column */
-    double t0, tprev;
-    long rows;
-    double fuel_density_kg_L;
-    char msg[ATD_BATCH_MSG_LEN];
-    /* The full series of a chosen run: rows * ny values. */
-    double *series;
-    size_t series_rows, series_cap;
-    int keep_series;
-} run_acc;
-
-struct sweep_job {
-    atd_ctx *ctx;
-    sweep_spec spec;
-    sweep_plan plan;
-    atd_scenario *base;
-    const atd_var *vars;
-    size_t ny;
-    const char *outdir;
-    char table_path[SWEEP_PATH_LEN + 256];
-    FILE *table;
-    int write_failed;
-    size_t first, next_write;
-    char **pending; /* [k - first]: rows finished and not yet written */
-    /* The chunk being run. */
-    size_t chunk_start;
-    run_acc *acc;
-    /* Where a finished row goes: the table (put), or a caller's buffer (capture). */
-    char *capture;
-    size_t capture_len;
-    int capturing;
-    /* Called from the rows of a captured run (rank 0 under MPI). */
-    void (*serve)(void *user);
-    void *serve_user;
-    long serve_rows;
-    /* Progress. */
-    int progress, quiet, threads;
-    size_t done, failed;
-    double t_begin, t_shown;
-};
-
-/* ---- small helpers --------------------------------------------------------------------- */
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static size_t cat(char *buf, size_t len, size_t at, const char *s)
-{
-    if (at + 1 >= len) {
-        return at;
-    }
-    int w = snprintf(buf + at, len - at, "%s", s);
-    size_t n = w > 0 ? (size_t)w : 0;
-    return at + n < len ? at + n : len - 1;
-}
-
-static int is_series(const sweep_spec *spec, size_t k)
-{
-    for (size_t i = 0; i < spec->n_series; i++) {
-        if (spec->series[i] == k) {
-            return 1;
-        }
-    }
-    return 0;
-}
-
-/* ---- the runs ---------------------------------------------------------------------------- */
-
-static void acc_reset(run_acc *a, size_t nm)
-{
-    for (size_t m = 0; m < nm; m++) {
-        a->v[m] = NAN;
-        a->sum[m] = 0.0;
-        a->prev[m] = NAN;
-    }
-    a->rows = 0;
-    a->msg[0] = '\0';
-    a->fuel_density_kg_L = NAN;
-    a->series_rows = 0;
-}
-
-/* The metrics of one row. */
-static void acc_row(const sweep_spec *spec, run_acc *a, double t, const double *y)
-{
-    for (size_t m = 0; m < spec->n_metrics; m++) {
-        const sweep_metric *mt = &spec->metrics[m];
-        double x = y[mt->col];
-        switch (mt->kind) {
-        case METRIC_FINAL:
-        case METRIC_L_100KM:
-            a->v[m] = x;
-            break;
-        case METRIC_MAX:
-            a->v[m] = a->rows == 0 || x > a->v[m] ? x : a->v[m];
-            break;
-        case METRIC_MIN:
-            a->v[m] = a->rows == 0 || x < a->v[m] ? x : a->v[m];
-            break;
-        case METRIC_MEAN:
-            if (a->rows > 0) {
-                a->sum[m] += 0.5 * (x + a->prev[m]) * (t - a->tprev);
-            }
-            break;
-        case METRIC_TIME_TO:
-            if (isnan(a->v[m])) {
-                double p = a->prev[m], c = mt->value;
-                int hit = mt->falling ? x <= c : x >= c;
-                if (hit && a->rows == 0) {
-                    a->v[m] = t;
-                } else if (hit) {
-                    /* Between the rows, linearly; at an event's pair of rows, the instant. */
-                    int was = mt->falling ? p <= c : p >= c;
-                    a->v[m] = was || x == p ? t : a->tprev + (c - p) / (x - p) * (t - a->tprev);
-                }
-            }
-            break;
-        default:
-            break;
-        }
-        a->prev[m] = x;
-    }
-    if (a->rows == 0) {
-        a->t0 = t;
-    }
-    a->tprev = t;
-    a->rows++;
-}
-
-static void acc_finish(const sweep_spec *spec, run_acc *a, const double *last, size_t ny)
-{
-    for (size_t m = 0; m < spec->n_metrics; m++) {
-        const sweep_metric *mt = &spec->metrics[m];
-        if (mt->kind == METRIC_MEAN) {
-            double span = a->tprev - a->t0;
-            a->v[m] = a->rows == 0 ? NAN : span > 0.0 ? a->sum[m] / span : a->prev[m];
-        } else if (mt->kind == METRIC_L_100KM) {
-            double fuel = a->v[m];
-            double dist = mt->col2 >= 0 && (size_t)mt->col2 < ny ? last[mt->col2] : NAN;
-            a->v[m] = dist > 0.0 ? fuel / a->fuel_density_kg_L / (dist / 1.0e5) : NAN;
-        }
-    }
-}
-
-static int on_row(void *user, size_t i, double t, const double *y, size_t ny, atd_row_kind kind)
-{
-    (void)kind;
-    sweep_job *job = user;
-    run_acc *a = &job->acc[i];
-    acc_row(&job->spec, a, t, y);
-    /* One run on this thread (sweep_job_run): the others may be served between its rows. */
-    if (job->capturing && job->serve != NULL && ++job->serve_rows % SERVE_EVERY_ROWS == 0) {
-        job->serve(job->serve_user);
-    }
-    if (a->keep_series) {
-        if (a->series_rows == a->series_cap) {
-            size_t cap = a->series_cap > 0 ? 2 * a->series_cap : 1024;
-            double *p = realloc(a->series, cap * ny * sizeof *p);
-            if (p == NULL) {
-                snprintf(a->msg, sizeof a->msg, "out of memory for the series of the run");
-                return ATD_ERR_NOMEM;
-            }
-            a->series = p;
-            a->series_cap = cap;
-        }
-        memcpy(a->series + a->series_rows * ny, y, ny * sizeof *y);
-        a->series_rows++;
-    }
-    return 0;
-}
-
-/* Variant i of the chunk: the base with the factors of run chunk_start + i. */
-static int make_variant(void *user, size_t i, atd_scenario *s)
-{
-    sweep_job *job = user;
-    size_t k = job->chunk_start + i;
-    run_acc *a = &job->acc[i];
-    if (atd_cli_interrupted) {
-        return ATD_ERR_INTERRUPTED;
-    }
-    atd_ctx *local = atd_ctx_create();
-    if (local == NULL) {
-        snprintf(a->msg, sizeof a->msg, "out of memory");
-        return ATD_ERR_NOMEM;
-    }
-    int rc = ATD_OK;
-    for (size_t f = 0; f < job->spec.n_factors && rc == ATD_OK; f++) {
-        rc = atd_scenario_set_param_text(local, s, job->spec.factors[f].key,
-                                         job->plan.values[k * job->plan.n_factors + f]);
-    }
-    if (rc == ATD_OK && s->kind == ATD_SCENARIO_DRIVELINE) {
-        rc = atd_scenario_get_param(local, s, "engine.fuel_density_kg_L", &a->fuel_density_kg_L);
-    }
-    if (rc != ATD_OK) {
-        snprintf(a->msg, sizeof a->msg, "%s", atd_ctx_message(local));
-    }
-    atd_ctx_destroy(local);
-    return rc;
-}
-
-/* The CSV cell of a message: quoted, its quotes doubled, line breaks made spaces. */
-static size_t put_message(char *row, size_t len, size_t at, const char *msg)
-{
-    at = cat(row, len, at, "\"");
-    for (const char *c = msg; *c != '\0' && at + 4 < len; c++) {
-        if (*c == '"') {
-            row[at++] = '"';
-            row[at++] = '"';
-        } else {
-            if (*c == '\n' || *c == '\r') {
-                row[at++] = ' ';
-            } else {
-                row[at++] = *c;
-            }
-        }
-    }
-    row[at] = '\0';
-    return cat(row, len, at, "\"");
-}
-
-/* Row k of the table: run, factors, metrics, status, message; with its newline. */
-static void format_row(const sweep_job *job, size_t k, int status, const double *v,
-                       const char *msg, char *row, size_t len)
-{
-    char num[ATD_FMT_DOUBLE_MAX + 1];
-    snprintf(row, len, "%zu", k);
-    size_t at = strlen(row);
-    for (size_t f = 0; f < job->spec.n_factors; f++) {
-        at = cat(row, len, at, ",");
-        at = cat(row, len, at, job->plan.values[k * job->plan.n_factors + f]);
-    }
-    for (size_t m = 0; m < job->spec.n_metrics; m++) {
-        at = cat(row, len, at, ",");
-        if (status == ATD_OK && isfinite(v[m])) {
-            atd_fmt_double(v[m], num);
-            at = cat(row, len, at, num);
-        }
-    }
-    at = cat(row, len, at, ",");
-    at = cat(row, len, at, status == ATD_OK ? "ok" : atd_status_name(status));
-    at = cat(row, len, at, ",");
-    at = put_message(row, len, at, status == ATD_OK ? "" : msg);
-    cat(row, len, at, "\n");
-}
-
-/* The series of run k as DIR/<name>_run<k>.csv. */
-static void write_series(sweep_job *job, size_t k, const run_acc *a)
-{
-    char path[SWEEP_PATH_LEN + 300];
-    snprintf(path, sizeof path, "%s/%s_run%zu.csv", job->outdir, job->spec.name, k);
-    atd_outfile o;
-    if (atd_out_open(job->ctx, &o, path) != ATD_OK) {
-        atd_cli_report(job->ctx);
-        atd_ctx_clear(job->ctx);
-        return;
-    }
-    FILE *f = o.f;
-    int ok = 1;
-    for (size_t c = 0; ok && c < job->ny; c++) {
-        ok = fprintf(f, "%s%s", c ? "," : "", job->vars[c].name) > 0;
-    }
-    ok = ok && fputc('\n', f) != EOF;
-    char num[ATD_FMT_DOUBLE_MAX + 1];
-    for (size_t r = 0; ok && r < a->series_rows; r++) {
-        for (size_t c = 0; ok && c < job->ny; c++) {
-            double x = a->series[r * job->ny + c];
-            if (isfinite(x)) {
-                atd_fmt_double(x, num);
-            } else {
-                num[0] = '\0';
-            }
-            ok = fprintf(f, "%s%s", c ? "," : "", num) >= 0;
-        }
-        ok = ok && fputc('\n', f) != EOF;
-    }
-    if (!ok) {
-        atd_cli_line(stderr, "atdrive sweep: cannot write the series of run %zu to %s: %s", k,
-                     path, strerror(errno));
-        atd_out_discard(&o);
-    } else if (atd_out_commit(job->ctx, &o) != ATD_OK) {
-        atd_cli_report(job->ctx);
-    }
-    atd_ctx_clear(job->ctx);
-}
-
-static void show_progress(sweep_job *job, int last)
-{
-    if (!job->progress) {
-        return;
-    }
-    double t = now_s();
-    if (!last && t - job->t_shown < 0.25) {
-        return;
-    }
-    job->t_shown = t;
-    size_t total = job->plan.n_runs - job->first;
-    double el = t - job->t_begin;
-    double rate = el > 0.0 ? (double)job->done / el : 0.0;
-    double left = rate > 0.0 ? (double)(total - job->done) / rate : 0.0;
-    fprintf(stderr, "\rsweep %s: %zu/%zu runs", job->spec.name, job->done, total);
-    if (job->failed > 0) {
-        fprintf(stderr, " (%zu failed)", job->failed);
-    }
-    fprintf(stderr, ", %.1f runs/s, %.0f s left   %s", rate, left, last ? "\n" : "");
-    fflush(stderr);
-}
-
-/* A run of the chunk has finished (one call at a time). */
-static void on_done(void *user, size_t i, const atd_batch_result *res)
-{
-    sweep_job *job = user;
-    size_t k = job->chunk_start + i;
-    run_acc *a = &job->acc[i];
-    int status = res->status;
-    if (status != ATD_OK && atd_cli_interrupted) {
-        return; /* stopped, not failed: the run is left to --resume */
-    }
-    if (status == ATD_OK) {
-        acc_finish(&job->spec, a, res->run.final_row, res->run.ny < 64 ? res->run.ny : 64);
-    }
-    const char *msg = a->msg[0] != '\0' ? a->msg : res->message;
-    char row[SWEEP_ROW_LEN];
-    format_row(job, k, status, a->v, msg, row, sizeof row);
-    if (status == ATD_OK && a->keep_series) {
-        write_series(job, k, a);
-    }
-    if (job->capturing) {
-        snprintf(job->capture, job->capture_len, "%s", row);
-        return;
-    }
-    sweep_job_put(job, k, row);
-}
-
-/* The Ishigami check: each metric is f(x1, x2, x3). */
-static void run_analytic(sweep_job *job, size_t start, size_t count)
-{
-    for (size_t i = 0; i < count; i++) {
-        size_t k = start + i;
-        double x[3];
-        for (size_t f = 0; f < 3; f++) {
-            x[f] = strtod(job->plan.values[k * job->plan.n_factors + f], NULL);
-        }
-        double y = sweep_ishigami(x[0], x[1], x[2]);
-        for (size_t m = 0; m < job->spec.n_metrics; m++) {
-            job->acc[i].v[m] = y;
-        }
-        atd_batch_result res;
-        memset(&res, 0, sizeof res);
-        on_done(job, i, &res);
-    }
-}
-
-/* Runs start .. start + count - 1 (count <= CHUNK_RUNS) on `threads` threads. */
-static void run_chunk(sweep_job *job, size_t start, size_t count, int threads)
-{
-    job->chunk_start = start;
-    for (size_t i = 0; i < count; i++) {
-        acc_reset(&job->acc[i], job->spec.n_metrics);
-        job->acc[i].keep_series = is_series(&job->spec, start + i);
-    }
-    if (job->spec.model == SWEEP_ISHIGAMI) {
-        run_analytic(job, start, count);
-        return;
-    }
-    if (count == 0) {
-        return;
-    }
-    atd_batch_result *res = malloc(count * sizeof *res);
-    if (res == NULL) {
-        atd_cli_line(stderr, "atdrive sweep: out of memory for %zu runs", count);
-        job->write_failed = 1;
-        return;
-    }
-    atd_batch_hooks hooks = {on_row, on_done, job};
-    /* Failed runs are in their rows; the batch's own summary of them is not needed. */
-    (void)atd_run_batch_hooked(job->ctx, job->base, count, make_variant, job, threads, &hooks,
-                               res);
-    atd_ctx_clear(job->ctx);
-    free(res);
-}
-
-int sweep_job_run(sweep_job *job, size_t k, char *row, size_t len)
-{
-    job->capturing = 1;
-    job->capture = row;
-    job->capture_len = len;
-    row[0] = '\0';
-    run_chunk(job, k, 1, 1);
-    job->capturing = 0;
-    return row[0] != '\0' ? ATD_OK : ATD_ERR_INTERRUPTED;
-}
-
-void sweep_job_serve(sweep_job *job, void (*serve)(void *user), void *user)
-{
-    job->serve = serve;
-    job->serve_user = user;
-}
-
-int sweep_job_put(sweep_job *job, size_t k, const char *row)
-{
-    if (k < job->next_write || k >= job->plan.n_runs || job->pending[k - job->first] != NULL) {
-        return ATD_OK; /* written already: never twice */
-    }
-    size_t n = strlen(row);
-    char *copy = malloc(n + 1);
-    if (copy == NULL) {
-        job->write_failed = 1;
-        return ATD_ERR_NOMEM;
-    }
-    memcpy(copy, row, n + 1);
-    job->pending[k - job->first] = copy;
-    /* A run that succeeded ends its row with an empty message after "ok". */
-    static const char ok_end[] = ",ok,\"\"\n";
-    job->done++;
-    job->failed += n < sizeof ok_end - 1 || strcmp(row + n - (sizeof ok_end - 1), ok_end) != 0;
-    show_progress(job, 0);
-    while (job->next_write < job->plan.n_runs && job->pending[job->next_write - job->first]) {
-        char **p = &job->pending[job->next_write - job->first];
-        if (!job->write_failed) {
-            size_t len = strlen(*p);
-            if (fwrite(*p, 1, len, job->table) != len || fflush(job->table) != 0) {
-                atd_cli_line(stderr, "atdrive sweep: cannot write %s: %s", job->table_path,
-                             strerror(errno));
-                job->write_failed = 1;
-            }
-        }
-        free(*p);
-        *p = NULL;
-        job->next_write++;
-    }
-    return job->write_failed ? ATD_ERR_IO : ATD_OK;
-}
-
-size_t sweep_job_first(const sweep_job *job)
-{
-    return job->first;
-}
-
-size_t sweep_job_count(const sweep_job *job)
-{
-    return job->plan.n_runs;
-}
-
-int sweep_job_stopped(void)
-{
-    return atd_cli_interrupted != 0;
-}
+#include "sweep_job.h"
 
 /* ---- setting up ------------------------------------------------------------------------ */
 
 static void header(const sweep_job *job, char *buf, size_t len)
 {
-    size_t at = cat(buf, len, 0, "run");
+    size_t at = sweep_cat(buf, len, 0, "run");
     for (size_t f = 0; f < job->spec.n_factors; f++) {
-        at = cat(buf, len, at, ",");
-        at = cat(buf, len, at, job->spec.factors[f].key);
+        at = sweep_cat(buf, len, at, ",");
+        at = sweep_cat(buf, len, at, job->spec.factors[f].key);
     }
     for (size_t m = 0; m < job->spec.n_metrics; m++) {
-        at = cat(buf, len, at, ",");
-        at = cat(buf, len, at, job->spec.metrics[m].name);
+        at = sweep_cat(buf, len, at, ",");
+        at = sweep_cat(buf, len, at, job->spec.metrics[m].name);
     }
-    at = cat(buf, len, at, ",status,message\n");
+    at = sweep_cat(buf, len, at, ",status,message\n");
     (void)at;
 }
 
@@ -640,10 +176,10 @@ static int open_table(sweep_job *job, int resume, int force)
             /* The run index and the factors of row `rows` must be the plan's. */
             size_t pl = (size_t)snprintf(prefix, sizeof prefix, "%zu", rows);
             for (size_t f = 0; f < job->spec.n_factors; f++) {
-                pl = cat(prefix, sizeof prefix, pl, ",");
-                pl = cat(prefix, sizeof prefix, pl, job->plan.values[rows * job->plan.n_factors + f]);
+                pl = sweep_cat(prefix, sizeof prefix, pl, ",");
+                pl = sweep_cat(prefix, sizeof prefix, pl, job->plan.values[rows * job->plan.n_factors + f]);
             }
-            pl = cat(prefix, sizeof prefix, pl, ",");
+            pl = sweep_cat(prefix, sizeof prefix, pl, ",");
             if ((size_t)(nl - (buf + at)) < pl || memcmp(buf + at, prefix, pl) != 0) {
                 atd_cli_line(stderr, "atdrive sweep: --resume: %s: line %zu is not run %zu of "
                              "this sweep (its index and factors differ): it belongs to another "
@@ -670,159 +206,6 @@ static int open_table(sweep_job *job, int resume, int force)
     job->next_write = rows;
     return ATD_OK;
 }
-
-/* ---- the end: Sobol indices, MAT ---------------------------------------------------------- */
-
-/* The table's cells as numbers: [run][column] for the factor and metric columns (true 1,
- * false 0, a name or an empty cell NaN) and the status (0 ok, 1 failed). */
-static double *read_back(sweep_job *job, size_t *ncols)
-{
-    size_t nc = 1 + job->spec.n_factors + job->spec.n_metrics + 1;
-    char *buf = NULL;
-    size_t n = 0;
-    if (atd_in_read_all(job->ctx, job->table_path, TABLE_MAX_BYTES, &buf, &n) != ATD_OK) {
-        atd_cli_report(job->ctx);
-        return NULL;
-    }
-    double *v = calloc(job->plan.n_runs * nc, sizeof *v);
-    for (size_t i = 0; v != NULL && i < job->plan.n_runs * nc; i++) {
-        v[i] = NAN;
-    }
-    const char *p = memchr(buf, '\n', n);
-    for (size_t r = 0; v != NULL && p != NULL && r < job->plan.n_runs; r++) {
-        p++;
-        for (size_t c = 0; c < nc; c++) {
-            const char *e = p;
-            while (*e != ',' && *e != '\n' && *e != '\0') {
-                e++;
-            }
-            double x = NAN;
-            if (c + 1 == nc) {
-                x = strncmp(p, "ok,", 3) == 0 ? 0.0 : 1.0;
-            } else if (e - p == 4 && strncmp(p, "true", 4) == 0) {
-                x = 1.0;
-            } else if (e - p == 5 && strncmp(p, "false", 5) == 0) {
-                x = 0.0;
-            } else if (e > p) {
-                char *end = NULL;
-                x = strtod(p, &end);
-                x = end == e ? x : NAN;
-            }
-            v[r * nc + c] = x;
-            p = *e == ',' ? e + 1 : e;
-        }
-        p = strchr(p, '\n');
-        if (p == NULL && r + 1 < job->plan.n_runs) {
-            free(v);
-            v = NULL;
-        }
-    }
-    free(buf);
-    *ncols = nc;
-    return v;
-}
-
-static int write_indices(sweep_job *job, const double *cells, size_t nc)
-{
-    size_t k = job->spec.n_factors, nb = job->plan.n_base;
-    char path[SWEEP_PATH_LEN + 300];
-    snprintf(path, sizeof path, "%s/%s_sobol.csv", job->outdir, job->spec.name);
-    double *y = malloc(job->plan.n_runs * sizeof *y);
-    atd_outfile o;
-    memset(&o, 0, sizeof o);
-    if (y == NULL || atd_out_open(job->ctx, &o, path) != ATD_OK) {
-        free(y);
-        atd_cli_report(job->ctx);
-        return ATD_ERR_IO;
-    }
-    FILE *f = o.f;
-    int ok = fputs("metric,factor,first_order,total,variance,samples\n", f) != EOF;
-    if (!job->quiet) {
-        printf("Sobol indices (Saltelli 2010 first order, Jansen total; %zu base samples):\n", nb);
-    }
-    char a[ATD_FMT_DOUBLE_MAX + 1], b[ATD_FMT_DOUBLE_MAX + 1], c[ATD_FMT_DOUBLE_MAX + 1];
-    for (size_t m = 0; ok && m < job->spec.n_metrics; m++) {
-        for (size_t r = 0; r < job->plan.n_runs; r++) {
-            y[r] = cells[r * nc + 1 + k + m];
-        }
-        double s1[SWEEP_MAX_FACTORS], st[SWEEP_MAX_FACTORS], var = NAN;
-        size_t used = sweep_sobol_indices(y, nb, k, s1, st, &var);
-        for (size_t i = 0; ok && i < k; i++) {
-            a[0] = b[0] = c[0] = '\0';
-            if (isfinite(s1[i])) {
-                atd_fmt_double(s1[i], a);
-            }
-            if (isfinite(st[i])) {
-                atd_fmt_double(st[i], b);
-            }
-            if (isfinite(var)) {
-                atd_fmt_double(var, c);
-            }
-            ok = fprintf(f, "%s,%s,%s,%s,%s,%zu\n", job->spec.metrics[m].name,
-                         job->spec.factors[i].key, a, b, c, used) > 0;
-            if (!job->quiet) {
-                printf("  %-20s %-40s S1 %8.4f  ST %8.4f\n", job->spec.metrics[m].name,
-                       job->spec.factors[i].key, s1[i], st[i]);
-            }
-        }
-    }
-    free(y);
-    if (!ok) {
-        atd_cli_line(stderr, "atdrive sweep: cannot write %s: %s", path, strerror(errno));
-        atd_out_discard(&o);
-        return ATD_ERR_IO;
-    }
-    if (atd_out_commit(job->ctx, &o) != ATD_OK) {
-        atd_cli_report(job->ctx);
-        return ATD_ERR_IO;
-    }
-    if (!job->quiet) {
-        atd_cli_line(stdout, "  wrote %s", path);
-    }
-    return ATD_OK;
-}
-
-#ifndef ATD_CLI_LIGHT
-static int write_mat(sweep_job *job, const double *cells, size_t nc)
-{
-    char path[SWEEP_PATH_LEN + 300];
-    snprintf(path, sizeof path, "%s/%s.mat", job->outdir, job->spec.name);
-    const char *names[1 + SWEEP_MAX_FACTORS + SWEEP_MAX_METRICS + 1];
-    double *cols[1 + SWEEP_MAX_FACTORS + SWEEP_MAX_METRICS + 1];
-    size_t n = job->plan.n_runs;
-    double *data = malloc(n * nc * sizeof *data);
-    if (data == NULL) {
-        return ATD_ERR_NOMEM;
-    }
-    names[0] = "run";
-    for (size_t f = 0; f < job->spec.n_factors; f++) {
-        names[1 + f] = job->spec.factors[f].key;
-    }
-    for (size_t m = 0; m < job->spec.n_metrics; m++) {
-        names[1 + job->spec.n_factors + m] = job->spec.metrics[m].name;
-    }
-    names[nc - 1] = "failed";
-    for (size_t c = 0; c < nc; c++) {
-        cols[c] = data + c * n;
-        for (size_t r = 0; r < n; r++) {
-            cols[c][r] = cells[r * nc + c];
-        }
-    }
-    atd_mat *mf = atd_mat_open(job->ctx, path);
-    int rc = mf != NULL ? atd_mat_add_struct(mf, job->spec.name, nc, names, cols, n)
-                        : atd_ctx_status(job->ctx);
-    rc = rc == ATD_OK ? atd_mat_commit(mf) : (atd_mat_abort(mf), rc);
-    free(data);
-    if (rc != ATD_OK) {
-        atd_cli_report(job->ctx);
-        return rc;
-    }
-    if (!job->quiet) {
-        atd_cli_line(stdout, "  wrote %s", path);
-    }
-    return ATD_OK;
-}
-#endif
 
 /* ---- the command ------------------------------------------------------------------------- */
 
@@ -922,45 +305,6 @@ static int parse_sweep_args(int argc, char **argv, sweep_args *a)
     return -1;
 }
 
-static void job_free(sweep_job *job)
-{
-    if (job->acc != NULL) {
-        for (size_t i = 0; i < CHUNK_RUNS; i++) {
-            free(job->acc[i].v);
-            free(job->acc[i].series);
-        }
-        free(job->acc);
-    }
-    if (job->pending != NULL) {
-        for (size_t k = job->first; k < job->plan.n_runs; k++) {
-            free(job->pending[k - job->first]);
-        }
-        free(job->pending);
-    }
-    if (job->table != NULL) {
-        fclose(job->table);
-    }
-    atd_scenario_destroy(job->base);
-    sweep_plan_free(&job->plan);
-    sweep_spec_free(&job->spec);
-    atd_ctx_destroy(job->ctx);
-}
-
-static int alloc_acc(sweep_job *job)
-{
-    size_t nm = job->spec.n_metrics;
-    job->acc = calloc(CHUNK_RUNS, sizeof *job->acc);
-    for (size_t i = 0; job->acc != NULL && i < CHUNK_RUNS; i++) {
-        job->acc[i].v = malloc(3 * nm * sizeof(double));
-        if (job->acc[i].v == NULL) {
-            return ATD_ERR_NOMEM;
-        }
-        job->acc[i].sum = job->acc[i].v + nm;
-        job->acc[i].prev = job->acc[i].v + 2 * nm;
-    }
-    return job->acc != NULL ? ATD_OK : ATD_ERR_NOMEM;
-}
-
 /* The end of the sweep on the rank that writes the table. */
 static int finish_table(sweep_job *job, const sweep_args *a, int size)
 {
@@ -971,7 +315,7 @@ static int finish_table(sweep_job *job, const sweep_args *a, int size)
         complete = 0;
     }
     job->table = NULL;
-    show_progress(job, 1);
+    sweep_job_progress(job, 1);
     if (job->write_failed) {
         return ATD_EXIT_FAIL;
     }
@@ -982,7 +326,7 @@ static int finish_table(sweep_job *job, const sweep_args *a, int size)
                      job->next_write > 0 ? job->next_write - 1 : 0);
         return atd_cli_signal_status();
     }
-    double el = now_s() - job->t_begin;
+    double el = sweep_now_s() - job->t_begin;
     if (!a->quiet) {
         char where[64];
         if (size > 1) {
@@ -998,16 +342,16 @@ static int finish_table(sweep_job *job, const sweep_args *a, int size)
     int rc = ATD_OK;
     if (job->spec.sensitivity || a->mat) {
         size_t nc = 0;
-        double *cells = read_back(job, &nc);
+        double *cells = sweep_read_back(job, &nc);
         if (cells == NULL) {
             return ATD_EXIT_FAIL;
         }
         if (job->spec.sensitivity) {
-            rc = write_indices(job, cells, nc);
+            rc = sweep_write_indices(job, cells, nc);
         }
 #ifndef ATD_CLI_LIGHT
         if (rc == ATD_OK && a->mat) {
-            rc = write_mat(job, cells, nc);
+            rc = sweep_write_mat(job, cells, nc);
         }
 #endif
         free(cells);
@@ -1054,7 +398,7 @@ int atd_cmd_sweep(int argc, char **argv)
         rc = setup_base(job, &a.sets);
     }
     if (rc == ATD_OK) {
-        rc = alloc_acc(job);
+        rc = sweep_job_alloc(job);
     }
     snprintf(job->table_path, sizeof job->table_path, "%s/%s.csv", a.outdir, job->spec.name);
     if (rc == ATD_OK && rank == 0) {
@@ -1070,7 +414,7 @@ int atd_cmd_sweep(int argc, char **argv)
         long cores = sysconf(_SC_NPROCESSORS_ONLN);
         job->threads = t > 0 ? (int)t : cores > 0 ? (int)cores : 1;
     }
-    job->t_begin = now_s();
+    job->t_begin = sweep_now_s();
     if (size > 1) {
         /* Every rank takes part, or none does (a rank that failed to set up says so). */
         rc = sweep_mpi_run(job, rc == ATD_OK ? rank : -1 - rank, size);
@@ -1078,7 +422,7 @@ int atd_cmd_sweep(int argc, char **argv)
         for (size_t s = job->first; s < job->plan.n_runs && !atd_cli_interrupted &&
                                     !job->write_failed; s += CHUNK_RUNS) {
             size_t count = job->plan.n_runs - s < CHUNK_RUNS ? job->plan.n_runs - s : CHUNK_RUNS;
-            run_chunk(job, s, count, job->threads);
+            sweep_job_chunk(job, s, count, job->threads);
         }
     }
     int status = ATD_EXIT_FAIL;
@@ -1087,7 +431,7 @@ int atd_cmd_sweep(int argc, char **argv)
     } else if (rc == ATD_OK) {
         status = ATD_EXIT_OK;
     }
-    job_free(job);
+    sweep_job_free(job);
     free(job);
     sweep_mpi_finish(status != ATD_EXIT_OK && !atd_cli_interrupted);
     return status;

@@ -1,5 +1,6 @@
 /* atdrive sweep: the sweep file (sweep_spec.c), its design of runs and the Sobol indices
- * (sweep_design.c), the runs and their table (cmd_sweep.c), over MPI ranks when built with
+ * (sweep_design.c), the runs and their rows (sweep_job.c), the command and its table
+ * (cmd_sweep.c), the results at the end (sweep_output.c), over MPI ranks when built with
  * MPI (sweep_mpi.c). Format and use: docs/sweeps.md, docs/file-formats.md section 11. */
 #ifndef ATD_SWEEP_H
 #define ATD_SWEEP_H
@@ -109,7 +110,7 @@ size_t sweep_sobol_indices(const double *y, size_t n_base, size_t k, double *s1,
 /* The Ishigami function (a = 7, b = 0.1). */
 double sweep_ishigami(double x1, double x2, double x3);
 
-/* ---- the runs (cmd_sweep.c), shared with the MPI driver ---------------------------------- */
+/* ---- the runs (sweep_job.c), used by the command and the MPI driver ---------------------- */
 
 typedef struct sweep_job sweep_job;
 
