@@ -13,7 +13,10 @@
  * Engine states follow engine.h; energy accumulators: engine work, fluid, slip, gearbox,
  * road (rolling + aerodynamic) and brake losses. Shifts reset the turbine speed to G_new w_w
  * (wheel and engine speeds continuous); the kinetic-energy jump is booked as shift energy.
- * Energy audit: E_engine = Delta KE + fluid + slip + gearbox + shift + road + brake + events. */
+ * Energy audit: E_engine = Delta KE + fluid + slip + gearbox + shift + road + brake + events.
+ * This file: the inputs, the evaluation, derivatives, Jacobian and event indicators, the start;
+ * the time events, the event update and its rules are in driveline_events.c, the audit and outputs in driveline_outputs.c, the
+ * build in driveline_build.c, the memo in driveline_memo.c. */
 #include <float.h>
 #include <math.h>
 #include <stddef.h>
@@ -38,12 +41,6 @@ static double brake_input(const driveline *d, double t)
                                : atd_profile_eval(&d->s.driveline.brake_Nm, t);
 }
 
-static double selector_input(const driveline *d, double t)
-{
-    return d->host.host_inputs ? d->host.u[DU_SELECTOR]
-                               : atd_profile_eval(&d->s.driveline.selector, t);
-}
-
 static double overall_ratio(const driveline *d, int gear)
 {
     return d->s.gearbox.ratio[gear - 1] * d->s.gearbox.final_drive_ratio;
@@ -57,7 +54,7 @@ static double gear_eff(const driveline *d)
 
 /* The mechanics' ratio and efficiencies of the current gear and power direction; in reverse
  * the ratio is negative (the wheels turn backwards with the turbine forwards). */
-static void set_gear_constants(driveline *d)
+void dl_set_gear_constants(driveline *d)
 {
     const atd_gearbox_params *gb = &d->s.gearbox;
     if (d->reverse) {
@@ -73,10 +70,10 @@ static void set_gear_constants(driveline *d)
 }
 
 /* Sets the mechanics' gear data from the discrete state and refactors. */
-static int apply_gear(driveline *d)
+int dl_apply_gear(driveline *d)
 {
     d->mech.active[ATD_CON_GEAR] = d->drive;
-    set_gear_constants(d);
+    dl_set_gear_constants(d);
     return atd_mech_factor(&d->mech);
 }
 
@@ -132,26 +129,12 @@ int atd_driveline_state_restore(void *impl, const unsigned char *buf)
     atd_mech_copy_modes(&d->mech, &m);
     dl_memo_clear(d);
     /* the gear's efficiencies from the values now set (a tunable parameter) */
-    if (apply_gear(d) != 0) {
+    if (dl_apply_gear(d) != 0) {
         return atd_ctx_error(d->ctx, ATD_ERR_MODEL,
                              "driveline state: the mechanics of its modes are singular");
     }
     return 0;
 }
-
-static double capacity(const driveline *d, double t)
-{
-    return d->commanded ? atd_lockup_capacity(&d->s.lockup, t - d->t_command) : 0.0;
-}
-
-/* What rolling resistance and the brake brake_Nm can hold the vehicle at rest with [N m]. */
-static double hold_capacity(const driveline *d, double brake_Nm)
-{
-    const atd_vehicle_params *vp = &d->s.vehicle;
-    return vp->tyre_radius_m * vp->mass_kg * vp->gravity_m_s2 * vp->rolling_resistance_coeff +
-           brake_Nm;
-}
-
 
 /* Gravity along the road on the grade, m g sin(atan(grade)) = m g grade / sqrt(1 + grade^2)
  * [N] (positive uphill: it acts backwards), and the grade itself, at t or at the distance. */
@@ -261,7 +244,7 @@ static void table_forces(const driveline *d, const double *v, dl_eval *e)
 static void dl_evaluate_mech(const driveline *d, double t, const double *v, dl_eval *e)
 {
     memcpy(e->v, v, sizeof e->v);
-    e->capacity_Nm = capacity(d, t);
+    e->capacity_Nm = dl_capacity(d, t);
     e->clutch_kin_Nm = atd_cpl_clutch_torque(&d->mech, e->capacity_Nm);
     if (d->table) {
         table_forces(d, v, e);
@@ -316,26 +299,19 @@ static const dl_eval *dl_evaluate_memo(driveline *d, double t, const double *x)
     return &m->e;
 }
 
-/* The event iteration's solves: the engine states it uses and its last evaluation e.
- * solved: e was evaluated in the current pass of the iteration, at the speeds and modes the
- * converter rules left when they changed nothing. The engine part is kept with the time,
- * crank speed, engine states and modes it was evaluated at. */
-typedef struct dl_solve_ctx {
-    driveline *d;
-    const double *x_eng;
-    dl_aux aux;
-    int solved;
-    /* e is the whole evaluation at the speeds e.v in the current modes: the solver's own,
-     * taken over at the start of the update. It serves the first solve only, and only in
-     * the first pass, before any rule has changed a mode. */
-    int whole_valid;
-    int engine_valid;
-    double t_eng, wp_eng, throttle_eng, x_eng_at[ATD_ENG_NX];
-    atd_engine_modes em;
-    dl_eval e;
-} dl_solve_ctx;
+/* dl_evaluate_inputs and dl_evaluate_memo for the model's other files (driveline_internal.h);
+ * the right-hand side here calls the static ones. */
+void dl_inputs_at(const driveline *d, double t, const double *v, dl_aux aux, dl_eval *e)
+{
+    dl_evaluate_inputs(d, t, v, aux, e);
+}
 
-static int dl_solve(void *self, double t, const double *v, double *dv, double *lambda)
+const dl_eval *dl_evaluation_at(driveline *d, double t, const double *x)
+{
+    return dl_evaluate_memo(d, t, x);
+}
+
+int dl_solve(void *self, double t, const double *v, double *dv, double *lambda)
 {
     dl_solve_ctx *c = self;
     const driveline *d = c->d;
@@ -504,11 +480,7 @@ static int dl_jacobian(void *self, double t, const double *x, const double *dxdt
 }
 
 /* Lock-up allowed in the present gear: enabled, in drive, from lockup_min_gear on. */
-static int lockup_allowed(const driveline *d)
-{
-    return d->s.driveline.lockup_enabled && d->drive && !d->reverse &&
-           d->gear >= d->s.gearbox.lockup_min_gear;
-}
+/* ---- Events: the indicators (the event update is in driveline_events.c) ---------- */
 
 /* The shift and lock-up schedule's indicators (model.md section 4), each the distance to the
  * boundary of the rule of rules.h that would change the present mode, falling through zero
@@ -535,12 +507,12 @@ static void dl_schedule_indicators(const driveline *d, double w_w, double w_p, d
         g[DG_KICKDOWN_SPEED] = speed - r * atd_gearbox_kickdown_wheel_speed(gb, d->gear - 1);
     }
     g[DG_LOCK_SPEED] = g[DG_LOCK_THROTTLE] = 1.0;
-    if (lockup_allowed(d) && gb->n_lockup_throttle > 0) {
+    if (dl_lockup_allowed(d) && gb->n_lockup_throttle > 0) {
         g[DG_LOCK_SPEED] =
             d->commanded ? speed - atd_gearbox_lockup_speed(gb, ATD_LINE_DOWN, d->gear, th)
                          : atd_gearbox_lockup_speed(gb, ATD_LINE_UP, d->gear, th) - speed;
     }
-    if (lockup_allowed(d) && gb->lockup_release_on_tipout) {
+    if (dl_lockup_allowed(d) && gb->lockup_release_on_tipout) {
         g[DG_LOCK_THROTTLE] = d->commanded ? th - gb->lockup_tipout_throttle_deg
                                            : gb->lockup_tipin_throttle_deg - th;
     }
@@ -559,7 +531,7 @@ static int dl_indicators(void *self, double t, const double *x, double *g)
                            ? (double)d->power_dir * atd_mech_gear_drive_reaction(&d->mech, e->F)
                            : 1.0;
     if (d->mech.active[ATD_CON_WHEEL]) {
-        double hc = hold_capacity(d, e->brake_cmd_Nm);
+        double hc = dl_hold_capacity(d, e->brake_cmd_Nm);
         g[DG_WHEEL_A] = hc - e->lambda[ATD_CON_WHEEL];
         g[DG_WHEEL_B] = hc + e->lambda[ATD_CON_WHEEL];
     } else {
@@ -567,393 +539,6 @@ static int dl_indicators(void *self, double t, const double *x, double *g)
         g[DG_WHEEL_B] = 1.0;
     }
     dl_schedule_indicators(d, v[ATD_V_W], v[ATD_V_P], e->throttle_deg, g);
-    return 0;
-}
-
-static double dl_next_time_event(void *self, double t)
-{
-    driveline *d = self;
-    const atd_driveline_def *dd = &d->s.driveline;
-    double te = INFINITY;
-    if (!d->host.host_inputs) {
-        /* The profiles' breakpoints while they are the inputs; the host times its own. With
-         * a driver the throttle and brake profiles are not used. */
-        if (!d->has_driver) {
-            te = atd_profile_next_break(&dd->throttle_deg, t);
-            te = fmin(te, atd_profile_next_break(&dd->brake_Nm, t));
-        }
-        te = fmin(te, atd_profile_next_break(&dd->selector, t));
-    }
-    if (d->has_grade && !dd->grade_over_distance) {
-        /* A step of the grade over time is a jump of the gravity force; its kinks need no
-         * event. */
-        te = fmin(te, atd_profile_next_step(&dd->grade, t));
-    }
-    double lock_due = d->t_gear + d->s.lockup.engage_delay_s;
-    if (!d->commanded && lockup_allowed(d) && lock_due > t) {
-        te = fmin(te, lock_due);
-    }
-    if (d->commanded && d->t_command + d->s.lockup.ramp_time_s > t) {
-        te = fmin(te, d->t_command + d->s.lockup.ramp_time_s);
-    }
-    double dwell_end = d->t_gear + d->s.gearbox.min_time_in_gear_s;
-    if (d->s.gearbox.min_time_in_gear_s > 0.0 && dwell_end > t) {
-        te = fmin(te, dwell_end);
-    }
-    return te;
-}
-
-/* Changes the ratio, engages a gear from neutral or goes to neutral. The lock-up clutch is
- * released first. Engaging a ratio is a plastic impact through the new gear constraint
- * (atd_mech_engage): the shift clutches bring turbine and output to the new ratio at once,
- * keeping the generalized momentum of the motions the constraints leave free, so the turbine's
- * angular momentum goes to (an upshift) or comes from (a downshift, an engagement from neutral)
- * the vehicle, and the kinetic energy this takes, >= 0, is booked as shift energy. (Resetting
- * the turbine speed alone, with the wheel speed unchanged, would not conserve momentum and
- * would create energy whenever the turbine has to speed up.) The engine is not part of the
- * impact: with the lock-up released it is coupled to the turbine only through the fluid. */
-static int change_gear(driveline *d, double t, double *v, int gear, int drive)
-{
-    if (d->mech.lock != ATD_LOCK_OPEN) {
-        d->mech.lock = ATD_LOCK_OPEN;
-        d->mech.active[ATD_CON_LOCK] = 0;
-    }
-    d->commanded = 0;
-    d->gear = gear;
-    d->drive = drive;
-    d->t_gear = t;
-    if (!drive) {
-        return apply_gear(d) != 0 ? -1 : 1;
-    }
-    set_gear_constants(d);
-    if (atd_mech_engage(&d->mech, ATD_CON_GEAR, v, -1, &d->shift_loss_J) != 0) {
-        return -1;
-    }
-    /* The turbine exactly at G w_w (and every other dependent speed exact). */
-    atd_mech_physical(&d->mech, v, v);
-    return 1;
-}
-
-/* Gear for vehicle speed `speed` and throttle `th` when engaging from neutral: the highest
- * whose upshift line has been passed. */
-static int gear_for_speed(const driveline *d, double speed, double th)
-{
-    int g = 1;
-    while (g < d->s.gearbox.n_gears &&
-           speed >= atd_gearbox_shift_speed(&d->s.gearbox, ATD_LINE_UP, g, th)) {
-        g++;
-    }
-    return g;
-}
-
-/* The lock-up command the schedule wants at speed and throttle th (model.md section 4): the
- * paper's, in every gear from lockup_min_gear on engage_delay_s after entering it, and with a
- * lock-up schedule and release on tip-out their lines, each with its hysteresis. */
-static int want_lockup(const driveline *d, double t, double speed, double th)
-{
-    const atd_gearbox_params *gb = &d->s.gearbox;
-    if (!lockup_allowed(d)) {
-        return 0;
-    }
-    if (!d->commanded) {
-        return t >= d->t_gear + d->s.lockup.engage_delay_s &&
-               (gb->n_lockup_throttle == 0 ||
-                atd_rule_lockup_engages(speed,
-                                        atd_gearbox_lockup_speed(gb, ATD_LINE_UP, d->gear, th))) &&
-               (!gb->lockup_release_on_tipout ||
-                atd_rule_tipin(th, gb->lockup_tipin_throttle_deg));
-    }
-    return !(gb->n_lockup_throttle > 0 &&
-             atd_rule_lockup_releases(speed,
-                                      atd_gearbox_lockup_speed(gb, ATD_LINE_DOWN, d->gear, th))) &&
-           !(gb->lockup_release_on_tipout && atd_rule_tipout(th, gb->lockup_tipout_throttle_deg));
-}
-
-/* The driveline's own rules, one pass, in the order of model.md section 7: selector, shift
- * schedule, lock-up command; then (after the converter rules) gearbox power flow, wheel hold
- * and engine modes. th: the throttle at (t, v). */
-static int dl_input_rules(driveline *d, double t, double *v, double th)
-{
-    /* The selector: "D" 1, "N" 0, "R" -1, "n" 10 + n (drive, at most gear n). */
-    double pos = selector_input(d, t);
-    int want_drive = pos >= 0.5 || pos <= -0.5;
-    int want_reverse = pos <= -0.5;
-    const atd_gearbox_params *gb = &d->s.gearbox;
-    d->max_gear = pos >= 10.5 && pos - 10.0 < (double)gb->n_gears ? (int)(pos - 10.0 + 0.5)
-                                                                   : gb->n_gears;
-    d->selector_pos = pos;
-    double speed = d->s.vehicle.tyre_radius_m * v[ATD_V_W];
-    if (want_drive != d->drive || want_reverse != d->reverse) {
-        d->flags.change = !want_drive     ? "the selector goes to neutral"
-                          : want_reverse ? "the selector engages reverse"
-                                         : "the selector engages drive";
-        int to = d->gear;
-        if (want_drive && !want_reverse) {
-            /* The schedule's gear, at most the selector's limit, but no lower than the
-             * limit's over-rev protection allows. */
-            int sched = gear_for_speed(d, speed, th);
-            to = sched < d->max_gear ? sched : d->max_gear;
-            while (to < sched &&
-                   speed > d->s.vehicle.tyre_radius_m * atd_gearbox_limit_wheel_speed(gb, to)) {
-                to++;
-            }
-        } else if (want_reverse) {
-            to = 1;
-        }
-        d->reverse = want_reverse;
-        return change_gear(d, t, v, to, want_drive);
-    }
-    if (d->drive && !d->reverse && t - d->t_gear >= gb->min_time_in_gear_s) {
-        int kickdown = 0;
-        int to = atd_gearbox_schedule_step(gb, d->s.vehicle.tyre_radius_m, d->gear, speed, th,
-                                           v[ATD_V_P], d->max_gear, &kickdown);
-        if (to != d->gear) {
-            d->flags.change = to > d->gear          ? "an upshift"
-                              : kickdown            ? "a kickdown"
-                              : d->gear > d->max_gear ? "a downshift to the selector's gear limit"
-                                                    : "a downshift";
-            return change_gear(d, t, v, to, 1);
-        }
-    }
-    int want_lock = want_lockup(d, t, speed, th);
-    if (want_lock && !d->commanded) {
-        d->commanded = 1;
-        d->t_command = t;
-        d->flags.change = "the lock-up clutch is commanded";
-        return 1;
-    }
-    if (!want_lock && d->commanded) {
-        d->commanded = 0;
-        d->flags.change = "the lock-up command is withdrawn";
-        return 1;
-    }
-    return 0;
-}
-
-/* The rules after the converter's, on the evaluation e at (t, v) in the current modes (its
- * inputs are those at t). */
-static int dl_late_rules(driveline *d, double *v, double *x_eng, int wheel_zero,
-                         const dl_eval *e)
-{
-    if (d->mech.active[ATD_CON_GEAR]) {
-        /* Driving while the gearbox reaction with the driving efficiency is >= 0, coasting
-         * while it is < 0: the same quantity, with the same sign whatever the direction it is
-         * evaluated in, decides both ways, so the rule cannot flip back and forth at
-         * T_gb = 0 (evaluated in each direction's own equations, round-off gave the two
-         * directions opposite signs there). */
-        int want = atd_rule_power_direction(atd_mech_gear_drive_reaction(&d->mech, e->F));
-        if (want != d->power_dir) {
-            d->power_dir = want;
-            d->flags.change = want > 0 ? "the gearbox power flow turns to driving"
-                                       : "the gearbox power flow turns to coasting";
-            return apply_gear(d) != 0 ? -1 : 1;
-        }
-    }
-    if (d->mech.active[ATD_CON_WHEEL]) {
-        double hold = e->lambda[ATD_CON_WHEEL];
-        if (atd_rule_hold_releases(hold, hold_capacity(d, e->brake_cmd_Nm))) {
-            d->wheel_dir = atd_rule_release_direction(hold);
-            d->mech.active[ATD_CON_WHEEL] = 0;
-            d->flags.change = "the vehicle is released from standstill";
-            return atd_mech_factor(&d->mech) != 0 ? -1 : 1;
-        }
-    } else if (atd_rule_hold_engages(wheel_zero, d->wheel_dir, v[ATD_V_W], e->dv[ATD_V_W])) {
-        if (atd_mech_engage(&d->mech, ATD_CON_WHEEL, v, ATD_V_W, &d->event_loss_J) != 0) {
-            return -1;
-        }
-        d->flags.change = "the vehicle comes to rest and is held";
-        return 1; /* the next pass puts the dependent speeds into their exact form */
-    }
-    atd_engine_modes before = d->em;
-    int c = atd_engine_update_modes(&d->eng, &d->em, e->throttle_deg, v[ATD_V_P], x_eng);
-    if (c > 0) {
-        d->flags.change = atd_engine_describe_change(&before, &d->em);
-    }
-    return c;
-}
-
-static void dl_describe(void *self, char *buf, size_t len)
-{
-    driveline *d = self;
-    static const char *const lock_names[] = {"open", "slipping", "locked"};
-    snprintf(buf, len,
-             "%s gear %d (%s), stator %s, flow %s, lock-up %s, vehicle %s, fuel cut %d, "
-             "rev limiter %d, idle control mode %d",
-             !d->drive ? "neutral" : d->reverse ? "reverse" : "drive", d->gear, d->power_dir > 0 ? "driving" : "coasting",
-             d->table ? "none (table converter)" : d->mech.active[ATD_CON_STATOR] ? "held" : "free",
-             d->table ? "none" : d->mech.active[ATD_CON_FLOW] ? "stuck"
-             : d->mech.flow == ATD_FLOW_FORWARD ? "forward" : "reverse",
-             lock_names[d->mech.lock], d->mech.active[ATD_CON_WHEEL] ? "held" : "moving",
-             d->em.fuel_cut, d->em.rev_cut, (int)d->em.isc);
-}
-
-/* Passes of the rules allowed at one event instant, and how many changes a message lists. */
-#define DL_MAX_PASSES 100
-#define DL_RECENT_CHANGES 6
-
-static int dl_event_update(void *self, double t, double *x, const int *roots)
-{
-    driveline *d = self;
-    double v[ATD_V_MAX];
-    atd_mech_physical(&d->mech, x, v);
-    if (t != d->t_last_event) {
-        d->flags.stuck_from = 0;
-        d->t_last_event = t;
-    }
-    atd_cpl_flags_from_roots(&d->mech, roots, &d->flags);
-    int wheel_zero = roots != NULL && roots[DG_WHEEL_A] && !d->mech.active[ATD_CON_WHEEL];
-    dl_solve_ctx sc = {.d = d, .x_eng = x + DX_ENG, .aux = aux_of(d, x)};
-    const dl_memo *mm = dl_memo_find(d, t, x);
-    if (mm != NULL) {
-        /* The solver's last evaluation was at this point in the modes the update starts
-         * from (the indicators that found the event, or the row before it): it serves the
-         * first solve whole, and its engine part the later ones while that still holds. */
-        sc.e = mm->e;
-        sc.whole_valid = 1;
-        sc.engine_valid = 1;
-        sc.t_eng = t;
-        sc.wp_eng = mm->e.v[ATD_V_P];
-        sc.throttle_eng = mm->e.throttle_deg;
-        memcpy(sc.x_eng_at, x + DX_ENG, sizeof sc.x_eng_at);
-        sc.em = d->em;
-    }
-    dl_memo_clear(d);
-    /* The last changes, for the message when the rules do not settle. */
-    const char *recent[DL_RECENT_CHANGES] = {0};
-    int n_changes = 0;
-    for (int iter = 0; iter < DL_MAX_PASSES; iter++) {
-        d->flags.change = NULL;
-        /* The speeds as the state vector will hold them: dependent coordinates exact (a
-         * projection leaves them right to round-off only). */
-        atd_mech_physical(&d->mech, v, v);
-        sc.solved = 0;
-        dl_eval ein;
-        dl_evaluate_inputs(d, t, v, sc.aux, &ein);
-        int c = dl_input_rules(d, t, v, ein.throttle_deg);
-        if (c == 0) {
-            double cap = capacity(d, t);
-            c = atd_cpl_rules(&d->tc, &d->mech, t, v, d->commanded, cap,
-                              cap * d->s.lockup.static_factor, &d->flags, dl_solve, &sc,
-                              &d->event_loss_J);
-        }
-        sc.whole_valid = 0;
-        if (c == 0) {
-            /* The converter rules changed nothing, so their solve (they begin with one) holds
-             * for the modes and speeds as they are. */
-            c = sc.solved ? dl_late_rules(d, v, x + DX_ENG, wheel_zero, &sc.e) : -2;
-            wheel_zero = 0;
-        }
-        if (c == -2) {
-            return atd_ctx_error(d->ctx, ATD_ERR_MODEL,
-                                 "driveline: converter rules returned without a solve");
-        }
-        if (c < 0) {
-            return atd_ctx_error(d->ctx, ATD_ERR_MODEL,
-                                 "driveline: singular mode equations at t = %.9g s", t);
-        }
-        if (c == 0) {
-            atd_mech_store(&d->mech, v, x);
-            dl_memo_seed(d, t, x, &sc.e);
-            return ATD_OK;
-        }
-        recent[n_changes++ % DL_RECENT_CHANGES] =
-            d->flags.change != NULL ? d->flags.change : "an unnamed change";
-    }
-    char mode[256];
-    dl_describe(d, mode, sizeof mode);
-    return atd_unsettled_error(d->ctx, "driveline", t, DL_MAX_PASSES, recent, n_changes,
-                               DL_RECENT_CHANGES, mode);
-}
-
-static int dl_audit(void *self, double t, const double *x, atd_energy_audit *a)
-{
-    driveline *d = self;
-    (void)t;
-    double v[ATD_V_MAX];
-    atd_mech_physical(&d->mech, x, v);
-    a->input_J = x[DX_E_ENGINE];
-    a->n_terms = 8;
-    a->terms[0] = (atd_audit_term){"kinetic_energy_change_J",
-                                   atd_mech_kinetic_energy(&d->mech, v) - d->kinetic0_J};
-    a->terms[1] = (atd_audit_term){"fluid_loss_J", x[DX_E_FLUID]};
-    a->terms[2] = (atd_audit_term){"slip_loss_J", x[DX_E_SLIP]};
-    a->terms[3] = (atd_audit_term){"gearbox_loss_J", x[DX_E_GEAR]};
-    a->terms[4] = (atd_audit_term){"shift_loss_J", d->shift_loss_J};
-    a->terms[5] = (atd_audit_term){"road_loss_J", x[DX_E_ROAD]};
-    a->terms[6] = (atd_audit_term){"brake_work_J", x[DX_E_BRAKE]};
-    a->terms[7] = (atd_audit_term){"event_loss_J", d->event_loss_J};
-    if (d->has_grade) {
-        a->terms[a->n_terms++] = (atd_audit_term){"potential_energy_J", x[d->ix_grade]};
-    }
-    if (d->has_losses) {
-        a->terms[a->n_terms++] = (atd_audit_term){"accessory_work_J", x[d->ix_accessory]};
-        a->terms[a->n_terms++] = (atd_audit_term){"oil_pump_loss_J", x[d->ix_oil_pump]};
-    }
-    atd_cpl_audit_finish(a);
-    return 0;
-}
-
-static int dl_outputs_fn(void *self, double t, const double *x, double *y)
-{
-    driveline *d = self;
-    const dl_eval *e = dl_evaluate_memo(d, t, x);
-    const double *v = e->v;
-    atd_cpl_out co;
-    atd_cpl_outputs(&d->tc, &d->mech, v, e->dv, e->lambda, &e->fl, e->capacity_Nm, &co);
-    double r = d->s.vehicle.tyre_radius_m;
-    atd_energy_audit a;
-    dl_audit(d, t, x, &a);
-    y[DY_TIME] = t;
-    y[DY_THROTTLE] = e->throttle_deg;
-    y[DY_WE] = v[ATD_V_P];
-    y[DY_NE] = v[ATD_V_P] * 30.0 / 3.14159265358979323846;
-    y[DY_TE] = e->eo.torque_Nm;
-    y[DY_PM] = x[DX_ENG + ATD_ENG_X_MANIFOLD_PRESSURE];
-    y[DY_FUEL_RATE] = e->eo.injected_fuel_kg_s;
-    y[DY_FUEL_USED] = x[DX_ENG + ATD_ENG_X_FUEL_USED];
-    y[DY_LAMBDA] = e->eo.lambda;
-    y[DY_FUEL_CUT] = d->em.fuel_cut ? 1.0 : d->em.rev_cut ? 2.0 : 0.0;
-    y[DY_ISC] = e->eo.isc_valve;
-    y[DY_AIR] = e->eo.port_flow_kg_s;
-    y[DY_POWER] = e->eo.torque_Nm * v[ATD_V_P];
-    y[DY_WT] = v[ATD_V_T];
-    y[DY_WS] = v[ATD_V_S];
-    y[DY_Q] = v[ATD_V_Q];
-    y[DY_TP] = co.pump_Nm;
-    y[DY_TT] = co.turbine_Nm;
-    y[DY_SR] = co.speed_ratio;
-    y[DY_TR] = co.torque_ratio;
-    y[DY_EFF] = co.speed_ratio * co.torque_ratio;
-    y[DY_STATOR_HELD] = d->mech.active[ATD_CON_STATOR];
-    /* The table converter has no flow: its flow mode is the direction of its pump torque. */
-    y[DY_FLOW_MODE] = d->table ? (co.pump_Nm - co.clutch_Nm > 0.0   ? 1.0
-                                  : co.pump_Nm - co.clutch_Nm < 0.0 ? -1.0
-                                                                    : 0.0)
-                      : d->mech.active[ATD_CON_FLOW] ? 0.0
-                                                     : (double)d->mech.flow;
-    y[DY_LOCKUP] = (double)d->mech.lock;
-    y[DY_TC] = co.clutch_Nm;
-    y[DY_GEAR] = !d->drive ? 0 : d->reverse ? -1 : d->gear;
-    y[DY_SELECTOR] = d->drive ? d->selector_pos : 0.0;
-    y[DY_TGB] = d->mech.active[ATD_CON_GEAR] ? e->lambda[ATD_CON_GEAR] : 0.0;
-    y[DY_V] = r * v[ATD_V_W];
-    y[DY_VKMH] = 3.6 * r * v[ATD_V_W];
-    y[DY_ACC] = r * e->dv[ATD_V_W];
-    y[DY_DIST] = x[DX_DIST];
-    y[DY_E_ENG] = a.input_J;
-    for (size_t i = 0; i < 7; i++) {
-        y[DY_E_KIN + i] = a.terms[i].value_J;
-    }
-    y[DY_E_SLIP] += a.terms[7].value_J;
-    y[DY_RESIDUAL] = a.residual_J;
-    if (d->has_driver) {
-        y[DY_VREF] = 3.6 * e->v_ref_m_s;
-        y[DY_BRAKE] = e->brake_cmd_Nm;
-        y[DY_DEMAND] = e->demand_N;
-        y[DY_INTEGRAL] = x[d->ix_driver];
-        y[DY_GRADE] = e->grade;
-        y[DY_E_POT] = d->has_grade ? x[d->ix_grade] : 0.0;
-    }
     return 0;
 }
 
@@ -1024,7 +609,7 @@ static int dl_start(driveline *d, double t0, double *x)
          * (no circulation: the flow is stuck in the zero-flow band at SR = 1), the stator is
          * at rest, the vehicle rolls at the given speed. atd_scenario_validate has checked that
          * the selector profile is in neutral then; a host may have set the inputs itself. */
-        if (selector_input(d, t0) >= 0.5) {
+        if (dl_selector_input(d, t0) >= 0.5) {
             return atd_ctx_error(d->ctx, ATD_ERR_INVALID,
                                  "driveline: start \"rolling_neutral\" needs the selector in N "
                                  "at the start time %.6g s", t0);
@@ -1076,7 +661,7 @@ static int dl_start(driveline *d, double t0, double *x)
         m->active[ATD_CON_STATOR] = 1;
         m->active[ATD_CON_FLOW] = 1;
     }
-    if (apply_gear(d) != 0) {
+    if (dl_apply_gear(d) != 0) {
         return atd_ctx_error(d->ctx, ATD_ERR_MODEL, "driveline: singular initial equations");
     }
     double v[ATD_V_MAX];

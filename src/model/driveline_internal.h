@@ -207,6 +207,69 @@ static inline dl_aux aux_of(const driveline *d, const double *x)
                     {d->has_lag ? x[d->ix_lag] : 0.0, d->has_lag ? x[d->ix_lag + 1] : 0.0}};
 }
 
+/* Whether the lock-up clutch may close: enabled, in a forward gear from its lowest on. */
+static inline int dl_lockup_allowed(const driveline *d)
+{
+    return d->s.driveline.lockup_enabled && d->drive && !d->reverse &&
+           d->gear >= d->s.gearbox.lockup_min_gear;
+}
+
+/* The selector input at t: the host's, or the profile's. */
+static inline double dl_selector_input(const driveline *d, double t)
+{
+    return d->host.host_inputs ? d->host.u[DU_SELECTOR]
+                               : atd_profile_eval(&d->s.driveline.selector, t);
+}
+
+/* The lock-up clutch's capacity at t [N m] (0 unless commanded). */
+static inline double dl_capacity(const driveline *d, double t)
+{
+    return d->commanded ? atd_lockup_capacity(&d->s.lockup, t - d->t_command) : 0.0;
+}
+
+/* What rolling resistance and the brake brake_Nm can hold the vehicle at rest with [N m]. */
+static inline double dl_hold_capacity(const driveline *d, double brake_Nm)
+{
+    const atd_vehicle_params *vp = &d->s.vehicle;
+    return vp->tyre_radius_m * vp->mass_kg * vp->gravity_m_s2 * vp->rolling_resistance_coeff +
+           brake_Nm;
+}
+
+/* The event iteration's solves: the engine states it uses and its last evaluation e.
+ * solved: e was evaluated in the current pass of the iteration, at the speeds and modes the
+ * converter rules left when they changed nothing. The engine part is kept with the time,
+ * crank speed, engine states and modes it was evaluated at. */
+typedef struct dl_solve_ctx {
+    driveline *d;
+    const double *x_eng;
+    dl_aux aux;
+    int solved;
+    /* e is the whole evaluation at the speeds e.v in the current modes: the solver's own,
+     * taken over at the start of the update. It serves the first solve only, and only in
+     * the first pass, before any rule has changed a mode. */
+    int whole_valid;
+    int engine_valid;
+    double t_eng, wp_eng, throttle_eng, x_eng_at[ATD_ENG_NX];
+    atd_engine_modes em;
+    dl_eval e;
+} dl_solve_ctx;
+
+/* Shared by the model's files: the gear's constants and refactoring, the inputs and the
+ * evaluation at (t, x) through the memo, the event iteration's solve (driveline.c); the
+ * time events and the event update (driveline_events.c); the audit and outputs
+ * (driveline_outputs.c). */
+void dl_set_gear_constants(driveline *d);
+int dl_apply_gear(driveline *d);
+void dl_inputs_at(const driveline *d, double t, const double *v, dl_aux aux, dl_eval *e);
+const dl_eval *dl_evaluation_at(driveline *d, double t, const double *x);
+int dl_solve(void *self, double t, const double *v, double *dv, double *lambda);
+double dl_next_time_event(void *self, double t);
+int dl_input_rules(driveline *d, double t, double *v, double th);
+void dl_describe(void *self, char *buf, size_t len);
+int dl_event_update(void *self, double t, double *x, const int *roots);
+int dl_audit(void *self, double t, const double *x, atd_energy_audit *a);
+int dl_outputs_fn(void *self, double t, const double *x, double *y);
+
 /* The memo of the last two evaluations (driveline_memo.c): the slot that holds (t, x) or
  * NULL; the slot a new evaluation goes to; both emptied; after an event update, the final
  * pass's evaluation e kept for (t, x) when x maps back to the speeds e was made at. */
