@@ -153,7 +153,7 @@ target_link_libraries(atdrive_writers INTERFACE atdrive_writers_lib PkgConfig::P
 file(GLOB ATD_CLI_SOURCES CONFIGURE_DEPENDS tools/*.c)
 list(REMOVE_ITEM ATD_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/tools/atdrive.c)
 set(ATD_CLI_LIGHT_SOURCES ${ATD_CLI_SOURCES})
-list(FILTER ATD_CLI_LIGHT_SOURCES EXCLUDE REGEX "/tools/(paper_[a-z]+|cycle_figures|cmd_plot|cmd_sweep|sweep_[a-z]+|cmd_fmu)\\.c$")
+list(FILTER ATD_CLI_LIGHT_SOURCES EXCLUDE REGEX "/tools/(paper_[a-z]+|cycle_figures|cmd_plot|cmd_sweep|sweep_[a-z]+|cmd_fmu|cmd_fit|converter_fit)\\.c$")
 # atdrive sweep runs over MPI ranks when CMake finds MPI (Debian: libopenmpi-dev); without it
 # the command runs on one machine. Only atdrive-full (which runs `sweep`) links it.
 find_package(MPI COMPONENTS C)
@@ -194,7 +194,12 @@ foreach(variant full light)
   endif()
   target_include_directories(${target} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/tools
                              PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-  target_link_libraries(${target} PUBLIC atdrive_writers_lib atdrive_static PkgConfig::GSL)
+  target_link_libraries(${target} PUBLIC atdrive_writers_lib atdrive_static)
+  # GSL (fit, the sweep designs) only in atdrive-full: loading libgsl and libgslcblas cost
+  # every command of atdrive 0.8 ms of processor time at its start.
+  if(variant STREQUAL "full")
+    target_link_libraries(${target} PUBLIC PkgConfig::GSL)
+  endif()
   target_compile_definitions(${target} PRIVATE ATD_FMU_LIBRARY_NAME="atdrive_fmu.so")
   if(variant STREQUAL "full" AND LIBZIP_FOUND)
     target_link_libraries(${target} PUBLIC PkgConfig::LIBZIP)

@@ -41,7 +41,8 @@
  *     without the cost of a wide CSV) and `atdrive --version` (start-up alone) beside them:
  *     medians of wall and processor time, and their ratios to the in-process run; with
  *     --cli-base, another atdrive's run (a build of an earlier commit) in the same rounds,
- *     and the ratio of the two pair by pair. --process-only measures section 8 alone.
+ *     and the ratio of the two pair by pair. --process-only measures section 8 alone,
+ *     --cycles-only sections 3b and 3c.
  * Results go to a table on stdout and to a CSV (one line per case and metric). */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
@@ -1402,7 +1403,7 @@ int main(int argc, char **argv)
     bench b = {.repeat = 21, .fixed_runs = 101, .batch = 1000,
                .dir = ATD_SOURCE_DIR "/scenarios", .cli = ATD_CLI};
     const char *csv_path = "bench_results.csv";
-    int process_only = 0;
+    int process_only = 0, cycles_only = 0;
     for (int i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--repeat") == 0 && i + 1 < argc) {
             b.repeat = (int)strtol(argv[++i], NULL, 10);
@@ -1420,10 +1421,13 @@ int main(int argc, char **argv)
             b.cli_base = argv[++i];
         } else if (strcmp(argv[i], "--process-only") == 0) {
             process_only = 1;
+        } else if (strcmp(argv[i], "--cycles-only") == 0) {
+            cycles_only = 1;
         } else {
             fprintf(stderr, "usage: atdrive-bench [--repeat N] [--fixed-runs N] [--batch N] "
                             "[--csv FILE] [--scenarios DIR] [--cli ATDRIVE]\n"
-                            "                     [--cli-base ATDRIVE] [--process-only]\n");
+                            "                     [--cli-base ATDRIVE] [--process-only | "
+                            "--cycles-only]\n");
             return 2;
         }
     }
@@ -1452,8 +1456,8 @@ int main(int argc, char **argv)
     fprintf(b.csv, "machine,\"%s\",,\n", machine);
     record(&b, "calibration", "wall_median", b.cal_s, "s");
 
-    if (process_only) {
-        int st = run_process(&b, times);
+    if (process_only || cycles_only) {
+        int st = process_only ? run_process(&b, times) : run_cycles(&b);
         free(times);
         fclose(b.csv);
         atd_ctx_destroy(b.ctx);

@@ -20,8 +20,11 @@ if [ "${ATD_SKIP_DEPS:-0}" != 1 ]; then
 fi
 dir=${ATD_TEST_BUILD_DIR:-build-test}
 jobs=$(nproc)
+# The optimization of the setup's Release build (-O3), with debug information: some warnings
+# (-Wmaybe-uninitialized) appear only at the inlining of -O3, and the user's build must be as
+# clean as this one.
 cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DATD_WERROR=ON \
-    -DCMAKE_EXPORT_COMPILE_COMMANDS=ON
+    -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O3 -g -DNDEBUG" -DCMAKE_EXPORT_COMPILE_COMMANDS=ON
 cmake --build "$dir" -j"$jobs"
 ctest --test-dir "$dir" --output-on-failure -j"$jobs"
 

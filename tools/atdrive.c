@@ -4,8 +4,8 @@
  * ATD_CLI_LIGHT it is `atdrive`: the program run by the user, which links neither PLplot nor
  * matio, so that run, map and check with CSV, --help and --version do not load the fifty
  * shared libraries those pull in (HDF5, curl, Kerberos, ...). It hands the commands that draw
- * or write MAT files (paper, plot, sweep, cycle with `--figures`, run and map with `--format mat`)
- * to `atdrive-full`, the
+ * or write MAT files (paper, plot, sweep, cycle with `--figures`, run and map with `--format mat`),
+ * export FMUs (fmu) or fit a converter with GSL (fit) to `atdrive-full`, the
  * same program with every command, by execv(): the process keeps its pid, its arguments,
  * its standard streams and its environment, so that signals reach the command and its exit
  * status is the command's own. atdrive-full lies beside atdrive in the build tree and in
@@ -29,15 +29,17 @@
 #include "atdrive/status.h"
 #include "cli_output.h"
 
-/* 1 when the command needs PLplot, matio or libzip: paper, plot and fmu always, run and map when they
- * are to write a MAT file, cycle when it is to draw its figures, fit when it is to draw its
- * figure. The test errs only towards the full tool, which runs the same
- * code (`run X --out --format mat` gets there the same usage error). */
+/* 1 when the command needs PLplot, matio, libzip or GSL: paper, plot, sweep, fmu and fit
+ * always, run and map when they are to write a MAT file, cycle when it is to draw its figures.
+ * (GSL alone cost every command of atdrive 0.8 ms of processor time at its start, loading
+ * libgsl and libgslcblas: docs/performance.md#start-up.) The test errs only towards the full
+ * tool, which runs the same code (`run X --out --format mat` gets there the same usage
+ * error). */
 static int needs_full_tool(int argc, char **argv)
 {
     const char *cmd = argv[1];
     if (strcmp(cmd, "paper") == 0 || strcmp(cmd, "plot") == 0 || strcmp(cmd, "sweep") == 0 ||
-        strcmp(cmd, "fmu") == 0) {
+        strcmp(cmd, "fmu") == 0 || strcmp(cmd, "fit") == 0) {
         return 1;
     }
     if (strcmp(cmd, "cycle") == 0) {
@@ -50,13 +52,6 @@ static int needs_full_tool(int argc, char **argv)
     if (strcmp(cmd, "run") == 0 || strcmp(cmd, "map") == 0) {
         for (int i = 2; i + 1 < argc; i++) {
             if (strcmp(argv[i], "--format") == 0 && strcmp(argv[i + 1], "mat") == 0) {
-                return 1;
-            }
-        }
-    }
-    if (strcmp(cmd, "fit") == 0) {
-        for (int i = 2; i < argc; i++) {
-            if (strcmp(argv[i], "--plot") == 0) {
                 return 1;
             }
         }
@@ -198,9 +193,6 @@ static int dispatch(int argc, char **argv)
     if (strcmp(cmd, "check") == 0) {
         return atd_cmd_check(argc - 1, argv + 1);
     }
-    if (strcmp(cmd, "fit") == 0) {
-        return atd_cmd_fit(argc - 1, argv + 1);
-    }
     if (strcmp(cmd, "stand") == 0) {
         return atd_cmd_stand(argc - 1, argv + 1);
     }
@@ -222,6 +214,9 @@ static int dispatch(int argc, char **argv)
     }
     if (strcmp(cmd, "fmu") == 0) {
         return atd_cmd_fmu(argc - 1, argv + 1);
+    }
+    if (strcmp(cmd, "fit") == 0) {
+        return atd_cmd_fit(argc - 1, argv + 1);
     }
 #endif
     char shown[256];

@@ -95,21 +95,11 @@ static double written_samples(double samples, long every)
     return fmod(samples - 1.0, n) != 0.0 ? kept + 1.0 : kept;
 }
 
-static int warn_output_size(const char *file, double limit, const run_options *opt,
-                            const atd_cli_sets *sets)
+/* Warns when the run of sc (the scenario file, with any --set values applied) would write
+ * more than limit bytes, or more rows than a MAT variable holds. */
+static int warn_output_size(const char *file, const atd_scenario *sc, double limit,
+                            const run_options *opt)
 {
-    atd_ctx *ctx = atd_ctx_create();
-    atd_scenario *sc = ctx != NULL ? atd_scenario_load(ctx, file) : NULL;
-    /* The values of --set were checked with the file already (check_with_sets). */
-    if (sc != NULL && sets->n > 0 && atd_cli_sets_apply(ctx, "atdrive check", sets, NULL, sc) !=
-                                         ATD_OK) {
-        atd_scenario_destroy(sc);
-        sc = NULL;
-    }
-    if (sc == NULL) {
-        atd_ctx_destroy(ctx);
-        return ATD_OK;
-    }
     size_t ny = 0;
     const atd_var *vars = atd_scenario_outputs_of(sc, &ny);
     atd_columns sel;
@@ -168,14 +158,13 @@ static int warn_output_size(const char *file, double limit, const run_options *o
                          mat_cols, mat_s, max_rows);
         }
     }
-    atd_scenario_destroy(sc);
-    atd_ctx_destroy(ctx);
     return rc;
 }
 
 /* check FILE --set ...: the scenario file, the values set over it, then the start tried as
- * a run tries it. */
-static int check_with_sets(atd_ctx *ctx, const char *file, const atd_cli_sets *sets)
+ * a run tries it; then the output's size. */
+static int check_with_sets(atd_ctx *ctx, const char *file, const atd_cli_sets *sets,
+                           double limit, const run_options *opt)
 {
     atd_scenario *sc = atd_scenario_load(ctx, file);
     if (sc == NULL) {
@@ -197,6 +186,7 @@ static int check_with_sets(atd_ctx *ctx, const char *file, const atd_cli_sets *s
                      atd_text_escape(file, shown, sizeof shown), sets->n,
                      sets->n == 1 ? "" : "s", sc->name,
                      sc->kind == ATD_SCENARIO_RIG ? "rig" : "driveline", sc->duration_s);
+        rc = warn_output_size(file, sc, limit, opt);
     }
     atd_scenario_destroy(sc);
     return rc == ATD_OK ? ATD_EXIT_OK : ATD_EXIT_FAIL;
@@ -274,30 +264,28 @@ static int check_command(int argc, char **argv, int parse_only)
         return ATD_EXIT_FAIL;
     }
     if (sets.n > 0) {
-        int st = check_with_sets(ctx, file, &sets);
-        if (st == ATD_EXIT_OK && warn_output_size(file, limit, &opt, &sets) != ATD_OK) {
-            st = ATD_EXIT_FAIL;
-        }
+        int st = check_with_sets(ctx, file, &sets, limit, &opt);
         atd_ctx_destroy(ctx);
         return st;
     }
     char summary[512];
-    int rc = atd_check_file(ctx, file, summary, sizeof summary);
+    atd_scenario *sc = NULL;
+    int rc = atd_check_file_keep(ctx, file, summary, sizeof summary, &sc);
     if (rc != ATD_OK) {
         atd_cli_report(ctx);
     } else {
         /* A file name (from a directory listing, say) may hold control characters. */
         char shown[4096];
         printf("%s: ok: %s\n", atd_text_escape(file, shown, sizeof shown), summary);
-        /* atd_check_file's summary of a scenario starts so (atdrive/io.h). */
-        if (strncmp(summary, "scenario ", 9) == 0) {
-            rc = warn_output_size(file, limit, &opt, &sets);
+        if (sc != NULL) {
+            rc = warn_output_size(file, sc, limit, &opt);
         } else if (opt.columns != NULL || opt.every != 1 || opt.interval_s > 0.0) {
             atd_cli_line(stderr, "atdrive check: --columns, --every and --interval apply to a "
                          "scenario file only; %s is not one", shown);
             rc = ATD_ERR_INVALID;
         }
     }
+    atd_scenario_destroy(sc);
     atd_ctx_destroy(ctx);
     return rc == ATD_OK ? ATD_EXIT_OK : ATD_EXIT_FAIL;
 }

@@ -69,6 +69,12 @@ ATD_API int atd_converter_table_load(atd_ctx *ctx, const char *path, atd_convert
  *  is 0), e.g. "scenario fig04_rig_lockup (rig), 5 s" or "parameter file: converter (20
  *  values)", and returns ATD_OK; otherwise returns the status with the message on ctx. */
 ATD_API int atd_check_file(atd_ctx *ctx, const char *path, char *summary, size_t len);
+/** atd_check_file, and when the file is a scenario that passes, the scenario it checked: into
+ *  *scenario (the caller destroys it with atd_scenario_destroy), so that a caller that goes on
+ *  with it does not read and check the file twice. *scenario is NULL for a cycle or parameter
+ *  file and on failure. scenario may be NULL: then the same as atd_check_file. */
+ATD_API int atd_check_file_keep(atd_ctx *ctx, const char *path, char *summary, size_t len,
+                                atd_scenario **scenario);
 
 #ifdef __cplusplus
 }

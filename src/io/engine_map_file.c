@@ -316,7 +316,7 @@ static int read_map(atd_ctx *ctx, const char *path, map_kind kind, atd_engine_ma
             have_header = 1;
             continue;
         }
-        double v[MAX_FIELDS];
+        double v[MAX_FIELDS] = {0}; /* read_values fills the fields of the kind */
         rc = read_values(&r, line, v);
         if (rc == ATD_OK) {
             rc = add_point(&r, v, scale, m, t);

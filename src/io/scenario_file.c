@@ -838,6 +838,15 @@ static int looks_like_scenario(const config_setting_t *root)
 
 int atd_check_file(atd_ctx *ctx, const char *path, char *summary, size_t len)
 {
+    return atd_check_file_keep(ctx, path, summary, len, NULL);
+}
+
+int atd_check_file_keep(atd_ctx *ctx, const char *path, char *summary, size_t len,
+                        atd_scenario **scenario)
+{
+    if (scenario != NULL) {
+        *scenario = NULL;
+    }
     if (summary != NULL && len > 0) {
         summary[0] = '\0';
     }
@@ -876,7 +885,11 @@ int atd_check_file(atd_ctx *ctx, const char *path, char *summary, size_t len)
                 snprintf(summary, len, "scenario %s (%s), %g s", s->name,
                          s->kind == ATD_SCENARIO_RIG ? "rig" : "driveline", s->duration_s);
             }
-            atd_scenario_destroy(s);
+            if (scenario != NULL) {
+                *scenario = s;
+            } else {
+                atd_scenario_destroy(s);
+            }
         }
     } else {
         rc = atd_param_file_check(ctx, path, root, summary, len);

@@ -1,8 +1,8 @@
 #!/bin/sh
 # Installs the build into a temporary prefix and builds the embedding example against it, once
 # through the CMake package and once through pkg-config; both programs must run a scenario.
-# The installed command-line tool is bin/atdrive, which links neither PLplot nor matio, and
-# libexec/atdrive/atdrive-full, to which atdrive hands paper, plot and --format mat: both
+# The installed command-line tool is bin/atdrive, which links neither PLplot, matio nor GSL,
+# and libexec/atdrive/atdrive-full, to which atdrive hands paper, plot, fit and --format mat: both
 # must work from the prefix, and from the prefix moved elsewhere. The installed `atdrive
 # paper` must find the installed scenarios.
 # usage: sh install.sh ATDRIVE SOURCE_DIR WORK_DIR
@@ -35,8 +35,8 @@ bin="$work/prefix/bin/atdrive"
 full=$(find "$work/prefix" -path '*/libexec/atdrive/atdrive-full' | head -n 1)
 check "[ -x '$bin' ] && [ -n '$full' ] && [ -x '$full' ]" \
     "bin/atdrive and libexec/atdrive/atdrive-full installed"
-check "! readelf -d '$bin' | grep -E -q 'NEEDED.*(plplot|matio|hdf5)'" \
-    "bin/atdrive links no PLplot, matio or HDF5"
+check "! readelf -d '$bin' | grep -E -q 'NEEDED.*(plplot|matio|hdf5|gsl)'" \
+    "bin/atdrive links no PLplot, matio, HDF5 or GSL"
 check "readelf -d '$full' | grep -q 'NEEDED.*plplot' && readelf -d '$full' | grep -q 'NEEDED.*matio'" \
     "atdrive-full links PLplot and matio"
 step "$bin" --version
@@ -48,6 +48,10 @@ check "head -c 19 '$work/mat/fig04_rig_lockup.mat' | grep -q 'MATLAB 5.0 MAT-fil
 step "$bin" paper --out "$work/paper"
 check "[ -s '$work/paper/report.html' ] && [ -s '$work/paper/fig12_engine_speed_braking.png' ]" \
     "installed paper wrote no report or figure"
+# fit needs GSL: atdrive hands it over too.
+"$bin" fit --help > "$work/log" 2>&1 && st=0 || st=$?
+check "[ $st -eq 0 ] && grep -q 'usage: atdrive fit' '$work/log'" \
+    "installed fit --help exited $st: $(cat "$work/log")"
 # Exit statuses come through the hand-over unchanged: 2 for bad usage, 1 for a bad file.
 "$bin" run "$src/scenarios/fig04_rig_lockup.cfg" --format mat --bogus > /dev/null 2>&1 && st=0 || st=$?
 check "[ $st -eq 2 ]" "run --format mat with a bad option exited $st, expected 2"

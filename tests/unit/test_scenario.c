@@ -287,6 +287,21 @@ static void test_valid_driveline(atd_ctx *ctx)
     char summary[128];
     ATD_CHECK_STATUS(atd_check_file(ctx, path, summary, sizeof summary), ATD_OK);
     ATD_CHECK(strcmp(summary, "scenario accel (driveline), 30 s") == 0);
+    /* The same check keeping its scenario: the one atd_scenario_load reads. */
+    atd_scenario *kept = NULL;
+    summary[0] = '\0';
+    ATD_CHECK_STATUS(atd_check_file_keep(ctx, path, summary, sizeof summary, &kept), ATD_OK);
+    ATD_CHECK(strcmp(summary, "scenario accel (driveline), 30 s") == 0);
+    ATD_CHECK(kept != NULL);
+    if (kept != NULL) {
+        ATD_CHECK(strcmp(kept->name, s->name) == 0 && kept->kind == s->kind);
+        ATD_CHECK(kept->duration_s == s->duration_s && kept->t_start_s == s->t_start_s);
+        ATD_CHECK(kept->vehicle.mass_kg == s->vehicle.mass_kg);
+        ATD_CHECK(kept->gearbox.ratio[3] == s->gearbox.ratio[3]);
+        ATD_CHECK(atd_profile_eval(&kept->driveline.throttle_deg, 2.385) ==
+                  atd_profile_eval(&s->driveline.throttle_deg, 2.385));
+        atd_scenario_destroy(kept);
+    }
     atd_scenario_destroy(s);
 
     /* Scalar and string forms of the inputs; the rig's stall start and time trigger. */
@@ -757,6 +772,11 @@ static void test_repo_params(atd_ctx *ctx)
     ATD_CHECK_CLOSE(ggot.final_drive_ratio, 3.64, 0, 0);
     ATD_CHECK_STATUS(atd_check_file(ctx, path, summary, sizeof summary), ATD_OK);
     ATD_CHECK(strcmp(summary, "parameter file: vehicle (8 values), gearbox (8 values)") == 0);
+    /* A parameter file is no scenario: nothing is kept, and *scenario is set to NULL. */
+    atd_scenario *other = atd_scenario_create(ctx, ATD_SCENARIO_DRIVELINE);
+    atd_scenario *kept = other;
+    ATD_CHECK_STATUS(atd_check_file_keep(ctx, path, summary, sizeof summary, &kept), ATD_OK);
+    ATD_CHECK(kept == NULL);
 
     /* atd_params_load is strict, and names the group it looked for. */
     atd_vehicle_params v = vdef;
@@ -779,6 +799,11 @@ static void test_repo_params(atd_ctx *ctx)
     path_in(path, sizeof path, "params/bad_gearbox.cfg");
     ATD_CHECK_STATUS(atd_check_file(ctx, path, summary, sizeof summary), ATD_ERR_RANGE);
     check_message(ctx, "check gearbox", path);
+    kept = other;
+    ATD_CHECK_STATUS(atd_check_file_keep(ctx, path, summary, sizeof summary, &kept),
+                     ATD_ERR_RANGE);
+    ATD_CHECK(kept == NULL);
+    atd_scenario_destroy(other);
     check_message(ctx, "check gearbox", ":1:");
     check_message(ctx, "check gearbox", "gearbox.downshift_speeds_kmh");
     check_message(ctx, "check gearbox", "below the matching upshift speed 30 km/h");
