@@ -69,32 +69,13 @@
 #include "atdrive/scenario.h"
 #include "atdrive/solver.h"
 #include "atdrive/status.h"
+#include "bench_util.h"
 #include "converter_fit.h"
 #include "writers/csv.h"
 #include "writers/fmtdouble.h"
 
 #define MAX_REPEAT 1000
 #define FIXED_STEP_S 1e-3
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-/* Median of v[n] (sorts v). */
-static double median(double *v, size_t n)
-{
-    qsort(v, n, sizeof *v, cmp_double);
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 /* Calibration: 10^7 dependent multiply-adds and a square root every 64 (about 10-30 ms). */
 static double calibration_s(void)

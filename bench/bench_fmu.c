@@ -26,19 +26,7 @@
 #include "atdrive/status.h"
 #include "fmu/fmu.h"
 #include "model/scenario_blob.h"
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
+#include "bench_util.h"
 
 static int write_resources(atd_ctx *ctx, const atd_scenario *s, const char *dir)
 {
@@ -173,11 +161,9 @@ int main(int argc, char **argv)
         t_fixed[r] = cosim(dir_fixed, s, h, n);
         t_cvode[r] = cosim(dir_cvode, s, h, n);
     }
-    qsort(t_native, (size_t)repeat, sizeof *t_native, cmp_double);
-    qsort(t_fixed, (size_t)repeat, sizeof *t_fixed, cmp_double);
-    qsort(t_cvode, (size_t)repeat, sizeof *t_cvode, cmp_double);
-    double base = t_native[repeat / 2] / (double)n;
-    double fx = t_fixed[repeat / 2] / (double)n, cv = t_cvode[repeat / 2] / (double)n;
+    double base = median(t_native, (size_t)repeat) / (double)n;
+    double fx = median(t_fixed, (size_t)repeat) / (double)n;
+    double cv = median(t_cvode, (size_t)repeat) / (double)n;
     printf("%s, %ld communication steps of %g s, median of %d\n", name, n, h, repeat);
     printf("%-44s %10.2f us/step %7.2fx\n", "native fixed step (atd_fixed_step, baseline)",
            1e6 * base, 1.0);

@@ -6,8 +6,6 @@
  * atd_converter_table_check's, reported at the line of the row that breaks one. */
 #define _POSIX_C_SOURCE 200809L
 
-#include <ctype.h>
-#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -16,6 +14,7 @@
 #include "atdrive/io.h"
 #include "atdrive/status.h"
 #include "io/infile.h"
+#include "io/textfile.h"
 
 #define TABLE_MAX_BYTES ((size_t)4 << 20)
 #define MAX_COLUMNS 24
@@ -70,93 +69,6 @@ static const col_kind col_kinds[] = {
     "capacity_factor_rad_s_sqrtNm, capacity_factor_rpm_sqrtNm (the other columns of "      \
     "`atdrive map` are accepted and not used)"
 
-/* The next line (NUL-terminated in place), or NULL at the end; *line counts them. */
-static char *next_line(char **p, unsigned *line)
-{
-    if (**p == '\0') {
-        return NULL;
-    }
-    char *s = *p;
-    size_t n = strcspn(s, "\r\n");
-    char *e = s + n;
-    if (*e == '\r' && e[1] == '\n') {
-        *e = '\0';
-        *p = e + 2;
-    } else if (*e != '\0') {
-        *e = '\0';
-        *p = e + 1;
-    } else {
-        *p = e;
-    }
-    (*line)++;
-    return s;
-}
-
-static int empty_line(const char *s)
-{
-    while (*s == ' ' || *s == '\t') {
-        s++;
-    }
-    return *s == '\0' || *s == '#';
-}
-
-/* Splits s at commas into at most max trimmed fields; their number, or max + 1. */
-static size_t split(char *s, char **f, size_t max)
-{
-    size_t n = 0;
-    char *p = s;
-    for (;;) {
-        while (*p == ' ' || *p == '\t') {
-            p++;
-        }
-        char *start = p;
-        while (*p != '\0' && *p != ',') {
-            p++;
-        }
-        char *end = p;
-        while (end > start && (end[-1] == ' ' || end[-1] == '\t')) {
-            end--;
-        }
-        int last = *p == '\0';
-        *end = '\0';
-        if (n == max) {
-            return max + 1;
-        }
-        f[n++] = start;
-        if (last) {
-            return n;
-        }
-        p++;
-    }
-}
-
-/* "speed_ratio" as a message shows a field: at most 40 characters, printable. */
-static void shown(const char *s, char *out, size_t len)
-{
-    size_t i = 0;
-    for (; s[i] != '\0' && i + 4 < len && i < 40; i++) {
-        out[i] = isprint((unsigned char)s[i]) ? s[i] : '?';
-    }
-    snprintf(out + i, len - i, "%s", s[i] != '\0' ? "..." : "");
-}
-
-/* A number filling the whole field: 1; an empty field: 0 (*v NAN); else -1. */
-static int parse_cell(const char *s, double *v)
-{
-    *v = NAN;
-    if (*s == '\0') {
-        return 0;
-    }
-    char *end;
-    errno = 0;
-    double x = strtod(s, &end);
-    if (*end != '\0' || !isfinite(x) || (errno == ERANGE && fabs(x) > 1.0)) {
-        return -1;
-    }
-    *v = x;
-    return 1;
-}
-
 /* The header: each column's kind (index into col_kinds), and which capacity column is used. */
 typedef struct header {
     size_t n;
@@ -168,7 +80,7 @@ typedef struct header {
 static int read_header(atd_ctx *ctx, const char *path, unsigned line, char *text, header *h)
 {
     char *f[MAX_COLUMNS];
-    size_t n = split(text, f, MAX_COLUMNS);
+    size_t n = atd_tx_split(text, 1, f, MAX_COLUMNS);
     if (n > MAX_COLUMNS) {
         return atd_ctx_error(ctx, ATD_ERR_PARSE, "%s:%u: more than %d columns in the header",
                              path, line, MAX_COLUMNS);
@@ -183,7 +95,7 @@ static int read_header(atd_ctx *ctx, const char *path, unsigned line, char *text
             k++;
         }
         char name[64];
-        shown(f[i], name, sizeof name);
+        atd_tx_shown(f[i], name, sizeof name);
         if (k == N_COL_KINDS) {
             return atd_ctx_error(ctx, ATD_ERR_PARSE,
                                  "%s:%u: column %zu \"%s\": not a column of a converter table "
@@ -251,7 +163,7 @@ static int read_row(atd_ctx *ctx, const char *path, unsigned line, char *text, c
                     atd_converter_table *t, size_t i)
 {
     char *f[MAX_COLUMNS];
-    size_t n = split(text, f, MAX_COLUMNS);
+    size_t n = atd_tx_split(text, 1, f, MAX_COLUMNS);
     if (n != h->n) {
         return atd_ctx_error(ctx, ATD_ERR_PARSE, "%s:%u: %zu cells; the header has %zu columns",
                              path, line, n > MAX_COLUMNS ? (size_t)MAX_COLUMNS + 1 : n, h->n);
@@ -269,9 +181,9 @@ static int read_row(atd_ctx *ctx, const char *path, unsigned line, char *text, c
             continue;
         }
         const col_kind *ck = &col_kinds[h->kind[c]];
-        int got = parse_cell(f[c], &val[r]);
+        int got = atd_tx_number(f[c], &val[r]);
         char cell[64];
-        shown(f[c], cell, sizeof cell);
+        atd_tx_shown(f[c], cell, sizeof cell);
         if (got < 0) {
             return atd_ctx_error(ctx, ATD_ERR_PARSE, "%s:%u: %s = \"%s\": not a number", path,
                                  line, ck->name, cell);
@@ -351,8 +263,8 @@ int atd_converter_table_load(atd_ctx *ctx, const char *path, atd_converter_table
     int have_header = 0;
     unsigned line = 0;
     char *p = text, *s;
-    while (rc == ATD_OK && (s = next_line(&p, &line)) != NULL) {
-        if (empty_line(s)) {
+    while (rc == ATD_OK && (s = atd_tx_next_line(&p, &line)) != NULL) {
+        if (atd_tx_blank(s)) {
             continue;
         }
         if (!have_header) {

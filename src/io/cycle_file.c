@@ -9,7 +9,6 @@
 #define _POSIX_C_SOURCE 200809L
 
 #include <ctype.h>
-#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -20,6 +19,7 @@
 #include "atdrive/io.h"
 #include "atdrive/status.h"
 #include "io/infile.h"
+#include "io/textfile.h"
 #include "model/scenario_internal.h"
 
 #define CYCLE_MAX_BYTES ((size_t)16 << 20)
@@ -65,93 +65,6 @@ typedef struct lines {
     char *p;       /* the next line */
     unsigned line; /* number of the line last returned */
 } lines;
-
-/* The next line (NUL-terminated in place, end of line removed), or NULL at the end. */
-static char *next_line(lines *l)
-{
-    if (*l->p == '\0') {
-        return NULL;
-    }
-    char *s = l->p;
-    size_t n = strcspn(s, "\r\n");
-    char *e = s + n;
-    if (*e == '\r' && e[1] == '\n') {
-        *e = '\0';
-        l->p = e + 2;
-    } else if (*e != '\0') {
-        *e = '\0';
-        l->p = e + 1;
-    } else {
-        l->p = e;
-    }
-    l->line++;
-    return s;
-}
-
-/* A line that holds nothing: blank, or a comment (#). */
-static int empty_line(const char *s)
-{
-    while (*s == ' ' || *s == '\t') {
-        s++;
-    }
-    return *s == '\0' || *s == '#';
-}
-
-/* Splits s at commas (or, in a file without commas, at blanks) into at most max fields,
- * trimmed; returns their number, or max + 1 when there are more. */
-static size_t split(char *s, int commas, char **f, size_t max)
-{
-    size_t n = 0;
-    char *p = s;
-    for (;;) {
-        while (*p == ' ' || *p == '\t') {
-            p++;
-        }
-        if (!commas && *p == '\0') {
-            return n;
-        }
-        char *start = p;
-        while (*p != '\0' && (commas ? *p != ',' : *p != ' ' && *p != '\t')) {
-            p++;
-        }
-        char *end = p;
-        while (end > start && (end[-1] == ' ' || end[-1] == '\t')) {
-            end--;
-        }
-        int last = *p == '\0';
-        *end = '\0';
-        if (n == max) {
-            return max + 1;
-        }
-        f[n++] = start;
-        if (last) {
-            return n;
-        }
-        p++;
-    }
-}
-
-/* A number filling the whole field. */
-static int parse_number(const char *s, double *v)
-{
-    if (*s == '\0') {
-        return 0;
-    }
-    char *end;
-    errno = 0;
-    *v = strtod(s, &end);
-    return *end == '\0' && isfinite(*v) && !(errno == ERANGE && fabs(*v) > 1.0);
-}
-
-/* "speed_kmh" as the message shows a field: at most 40 characters, printable. */
-static void shown(const char *s, char *out, size_t len)
-{
-    size_t i = 0;
-    for (; s[i] != '\0' && i + 4 < len && i < 40; i++) {
-        out[i] = isprint((unsigned char)s[i]) ? s[i] : '?';
-    }
-    snprintf(out + i, len - i, "%s", s[i] != '\0' ? "..." : "");
-}
 
 /* The stem of path: its last component without the extension. */
 static void stem_of(const char *path, char *out, size_t len)
@@ -227,13 +140,13 @@ static int read_value(atd_ctx *ctx, const lines *l, const col_kind *k, const cha
                       double *si)
 {
     char text[FIELD_LEN];
-    shown(field, text, sizeof text);
+    atd_tx_shown(field, text, sizeof text);
     double v;
     if (field[0] == '\0') {
         return atd_ctx_error(ctx, ATD_ERR_MISSING, "%s:%u: %s: no value (a gap in the trace); "
                              "every point needs every column", l->path, l->line, k->name);
     }
-    if (!parse_number(field, &v)) {
+    if (atd_tx_number(field, &v) != 1) {
         return atd_ctx_error(ctx, ATD_ERR_TYPE, "%s:%u: %s = '%s': not a finite number",
                              l->path, l->line, k->name, text);
     }
@@ -256,7 +169,7 @@ static const col_kind *column_of(atd_ctx *ctx, const lines *l, const char *name)
         }
     }
     char text[FIELD_LEN];
-    shown(name, text, sizeof text);
+    atd_tx_shown(name, text, sizeof text);
     static const char *const bare[] = {"time", "speed", "velocity", "t", "v"};
     for (size_t i = 0; i < sizeof bare / sizeof bare[0]; i++) {
         if (strcmp(name, bare[i]) == 0) {
@@ -276,7 +189,7 @@ static int read_table(atd_ctx *ctx, lines *l, char *hdr, trace *tr)
 {
     int commas = strchr(hdr, ',') != NULL;
     char *f[MAX_COLUMNS + 1];
-    size_t nc = split(hdr, commas, f, MAX_COLUMNS);
+    size_t nc = atd_tx_split(hdr, commas, f, MAX_COLUMNS);
     if (nc > MAX_COLUMNS) {
         return atd_ctx_error(ctx, ATD_ERR_RANGE, "%s:%u: more than %d columns; allowed "
                              ALLOWED_COLUMNS, l->path, l->line, MAX_COLUMNS);
@@ -305,12 +218,12 @@ static int read_table(atd_ctx *ctx, lines *l, char *hdr, trace *tr)
     }
     tr->has_grade = idx[COL_GRADE] >= 0;
     char *s;
-    while ((s = next_line(l)) != NULL) {
-        if (empty_line(s)) {
+    while ((s = atd_tx_next_line(&l->p, &l->line)) != NULL) {
+        if (atd_tx_blank(s)) {
             continue;
         }
         char *v[MAX_COLUMNS + 1];
-        size_t n = split(s, commas, v, MAX_COLUMNS);
+        size_t n = atd_tx_split(s, commas, v, MAX_COLUMNS);
         if (n != nc) {
             return atd_ctx_error(ctx, n < nc ? ATD_ERR_MISSING : ATD_ERR_RANGE,
                                  "%s:%u: %s%zu values; the header has %zu columns", l->path,
@@ -368,7 +281,7 @@ static int read_list(atd_ctx *ctx, lines *l, char *first, char *stem, trace *tr)
     named.name = key;
     char *s = first;
     do {
-        if (empty_line(s)) {
+        if (atd_tx_blank(s)) {
             continue;
         }
         for (char *p = s; *p != '\0'; p++) {
@@ -415,7 +328,7 @@ static int read_list(atd_ctx *ctx, lines *l, char *first, char *stem, trace *tr)
                 break;
             }
         }
-    } while ((s = next_line(l)) != NULL);
+    } while ((s = atd_tx_next_line(&l->p, &l->line)) != NULL);
     return ATD_OK;
 }
 
@@ -445,12 +358,12 @@ static int read_phases(atd_ctx *ctx, const char *cycle_path, atd_cycle *c)
     char *s;
     int header = 0;
     double t0 = c->t_s[0], t1 = c->t_s[c->n - 1];
-    while (rc == ATD_OK && (s = next_line(&l)) != NULL) {
-        if (empty_line(s)) {
+    while (rc == ATD_OK && (s = atd_tx_next_line(&l.p, &l.line)) != NULL) {
+        if (atd_tx_blank(s)) {
             continue;
         }
         char *f[4];
-        size_t nf = split(s, 1, f, 3);
+        size_t nf = atd_tx_split(s, 1, f, 3);
         if (!header) {
             header = 1;
             if (nf != 3 || strcmp(f[0], "phase") != 0 || strcmp(f[1], "start_s") != 0 ||
@@ -461,7 +374,7 @@ static int read_phases(atd_ctx *ctx, const char *cycle_path, atd_cycle *c)
             continue;
         }
         double a = 0.0, b = 0.0;
-        if (nf != 3 || !parse_number(f[1], &a) || !parse_number(f[2], &b) || f[0][0] == '\0' ||
+        if (nf != 3 || atd_tx_number(f[1], &a) != 1 || atd_tx_number(f[2], &b) != 1 || f[0][0] == '\0' ||
             strlen(f[0]) >= ATD_CYCLE_PHASE_NAME_LEN) {
             rc = atd_ctx_error(ctx, ATD_ERR_TYPE, "%s:%u: expected NAME,START_S,END_S (a name "
                                "of 1 to %d characters and two numbers)", path, l.line,
@@ -470,7 +383,7 @@ static int read_phases(atd_ctx *ctx, const char *cycle_path, atd_cycle *c)
         }
         if (!atd_scenario_name_valid(f[0])) {
             char text[FIELD_LEN];
-            shown(f[0], text, sizeof text);
+            atd_tx_shown(f[0], text, sizeof text);
             rc = atd_ctx_error(ctx, ATD_ERR_RANGE, "%s:%u: phase name '%s': allowed 1 to %d "
                                "characters of A-Z a-z 0-9 _ . - (it names summary columns)",
                                path, l.line, text, ATD_CYCLE_PHASE_NAME_LEN - 1);
@@ -527,7 +440,7 @@ atd_cycle *atd_cycle_load(atd_ctx *ctx, const char *path)
     stem_of(path, stem, sizeof stem);
     trace tr = {0};
     char *s = NULL;
-    while (rc == ATD_OK && (s = next_line(&l)) != NULL && empty_line(s)) {
+    while (rc == ATD_OK && (s = atd_tx_next_line(&l.p, &l.line)) != NULL && atd_tx_blank(s)) {
     }
     if (rc == ATD_OK && s == NULL) {
         rc = atd_ctx_error(ctx, ATD_ERR_MISSING, "%s: no points; a cycle needs at least two",

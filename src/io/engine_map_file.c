@@ -3,7 +3,6 @@
  * in its header after VECTO's (VECTO user manual, European Commission, code.europa.eu/vecto),
  * and the engine group's keys that choose the model and name the files. Every problem is
  * refused with the file, the line, the column, the value and what is allowed. */
-#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -15,6 +14,7 @@
 #include "io/config.h"
 #include "io/engine_map_file.h"
 #include "io/infile.h"
+#include "io/textfile.h"
 
 #define MAP_MAX_BYTES ((size_t)4 << 20)
 #define MAX_FIELDS 3
@@ -56,33 +56,6 @@ static const column_spec specs[3][MAX_FIELDS] = {
 static const char *const kind_key[3] = {"engine.full_load", "engine.fuel_map",
                                         "engine.throttle_map"};
 
-/* Splits s at commas into at most MAX_FIELDS trimmed fields; MAX_FIELDS + 1 when more. */
-static size_t split(char *s, char **f)
-{
-    size_t n = 0;
-    for (;;) {
-        char *end = strchr(s, ',');
-        if (end != NULL) {
-            *end = '\0';
-        }
-        while (*s == ' ' || *s == '\t') {
-            s++;
-        }
-        size_t len = strlen(s);
-        while (len > 0 && (s[len - 1] == ' ' || s[len - 1] == '\t')) {
-            s[--len] = '\0';
-        }
-        if (n == MAX_FIELDS) {
-            return MAX_FIELDS + 1;
-        }
-        f[n++] = s;
-        if (end == NULL) {
-            return n;
-        }
-        s = end + 1;
-    }
-}
-
 /* The header field in lower case with runs of blanks made one. */
 static void normalise(const char *s, char *out, size_t len)
 {
@@ -109,18 +82,7 @@ static int skip_line(const char *s)
     while (*s == ' ' || *s == '\t') {
         s++;
     }
-    return *s == '\0' || *s == '#' || (s[0] == 'c' && (s[1] == ' ' || s[1] == '\0'));
-}
-
-static int parse_number(const char *s, double *v)
-{
-    if (*s == '\0') {
-        return 0;
-    }
-    char *end = NULL;
-    errno = 0;
-    *v = strtod(s, &end);
-    return end != s && *end == '\0' && errno == 0 && isfinite(*v);
+    return atd_tx_blank(s) || (s[0] == 'c' && (s[1] == ' ' || s[1] == '\0'));
 }
 
 typedef struct reader {
@@ -139,7 +101,7 @@ static int fail(const reader *r, const char *what, double v, const char *allowed
 static int read_header(const reader *r, char *line, double *scale)
 {
     char *f[MAX_FIELDS + 1];
-    size_t n = split(line, f);
+    size_t n = atd_tx_split(line, 1, f, MAX_FIELDS);
     if (n != MAX_FIELDS) {
         return atd_ctx_error(r->ctx, ATD_ERR_PARSE,
                              "%s:%u: %s: the header has %s%zu columns; expected 3: %s, %s, %s",
@@ -170,14 +132,14 @@ static int read_header(const reader *r, char *line, double *scale)
 static int read_values(const reader *r, char *line, double *v)
 {
     char *f[MAX_FIELDS + 1];
-    size_t n = split(line, f);
+    size_t n = atd_tx_split(line, 1, f, MAX_FIELDS);
     if (n != MAX_FIELDS) {
         return atd_ctx_error(r->ctx, ATD_ERR_PARSE, "%s:%u: %s: %s%zu values; expected 3",
                              r->path, r->line, kind_key[r->kind], n > MAX_FIELDS ? "more than " : "",
                              n > MAX_FIELDS ? (size_t)MAX_FIELDS : n);
     }
     for (size_t c = 0; c < MAX_FIELDS; c++) {
-        if (!parse_number(f[c], &v[c])) {
+        if (atd_tx_number(f[c], &v[c]) != 1) {
             return atd_ctx_error(r->ctx, ATD_ERR_PARSE,
                                  "%s:%u: %s: %s = \"%.40s\" is not a finite number", r->path,
                                  r->line, kind_key[r->kind], specs[r->kind][c].shown, f[c]);
@@ -296,18 +258,8 @@ static int read_map(atd_ctx *ctx, const char *path, map_kind kind, atd_engine_ma
     double scale[MAX_FIELDS] = {0};
     int have_header = 0;
     char *p = text;
-    while (rc == ATD_OK && *p != '\0') {
-        char *line = p;
-        size_t n = strcspn(p, "\r\n");
-        p += n;
-        if (*p == '\r') {
-            *p++ = '\0';
-        }
-        if (*p == '\n') {
-            *p++ = '\0';
-        }
-        line[n] = '\0';
-        r.line++;
+    char *line;
+    while (rc == ATD_OK && (line = atd_tx_next_line(&p, &r.line)) != NULL) {
         if (skip_line(line)) {
             continue;
         }
